@@ -1,19 +1,26 @@
 """Independent check of a trajectory (methods.md section 9; the paper's Figs. 9 and 14).
 
 The profile (s_k, sd_k) is turned into time under uniform acceleration per segment, sampled at
-every grid point and at `rate` Hz in between; q, qd, qdd come from the exact path (IK again, not
-the problem's coefficient tables), the torque from pinocchio rnea plus friction at the actual
-joint speed, and it is compared with the torque limit of the chosen mode at that speed.
+both ends of every segment and at `rate` Hz (the controller rate) in between; q, qd, qdd come
+from the exact path (IK again, not the problem's coefficient tables; at the far end of a segment
+the q'' of the segment's own piece, path.qpp_left), the torque from pinocchio rnea plus friction
+at the actual joint speed, and it is compared with the torque limit of the chosen mode at that
+speed, and the speed with the joint speed limit.
 
-Grid points are checked with the acceleration of the segment that starts there (where the
-constraints were imposed); the final point, and every sample strictly inside a segment, count as
-"between points", where collocation has an O(Delta) error by construction. Violations are
-percentages of the limit, per joint; speed-limit violations are reported likewise.
+"At grid points" are the samples where the scheme imposes the limits: the start of every segment
+(its acceleration at s_k) under collocation, both ends of every segment under interpolation.
+Every other sample counts as "between points" (under collocation the far end of each segment and
+the final point too, where collocation has an O(Delta) error by construction). Violations are
+percentages of the limit, per joint. The report also keeps the worst sample (joint, time,
+segment) and the worst violation per segment, which certified refinement splits.
 
 Coulomb friction at qd = 0 (start and end at rest) takes the sign of q', the direction of motion
-(paper eq. 8 with sd >= 0), as the problem does."""
+(paper eq. 8 with sd >= 0), as the problem does.
 
-from dataclasses import dataclass
+`check_samples` checks a trajectory given at the controller rate (t, s, sd, sdd per sample, the
+trajectory_<rate>hz.csv file) sample by sample, as given."""
+
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -21,6 +28,29 @@ from ..errors import ProblemError
 from .metrics import segment_times
 
 MAX_SAMPLES = 2_000_000
+START, INNER, END = 0, 1, 2     # sample kinds: segment start, a time sample, segment end
+GRID_TAU = 1e-12                # a time sample this close (relative to T) to a segment start is that point
+
+
+@dataclass
+class Samples:
+    """Every evaluated sample of a trajectory, in the order built (not sorted by time)."""
+    t: np.ndarray
+    seg: np.ndarray
+    kind: np.ndarray
+    s: np.ndarray
+    sd: np.ndarray
+    sdd: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    tau_max: np.ndarray
+    torque_pct: np.ndarray       # (samples, n) violation of the torque limit [% of the limit]
+    speed_pct: np.ndarray
+
+    def select(self, mask) -> "Samples":
+        return Samples(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
 
 
 @dataclass
@@ -30,6 +60,11 @@ class CheckReport:
     grid_speed_pct: np.ndarray
     between_speed_pct: np.ndarray
     samples: int
+    rate: float = 1000.0
+    scheme: str = "collocation"
+    segment_pct: np.ndarray = None   # (N-1,) worst torque or speed violation of each segment [%]
+    worst: dict = field(default_factory=dict)   # the worst sample: pct, what, joint, t, s, segment
+    controller: Samples | None = None           # the samples at the controller rate (keep_samples)
 
     @property
     def max_violation_pct(self) -> float:
@@ -37,20 +72,42 @@ class CheckReport:
         return float(max(self.grid_torque_pct.max(initial=0.0), self.between_torque_pct.max(initial=0.0)))
 
     @property
+    def max_any_pct(self) -> float:
+        """Largest torque or speed violation anywhere, in percent (what certification bounds)."""
+        return float(max(self.max_violation_pct, self.grid_speed_pct.max(initial=0.0),
+                         self.between_speed_pct.max(initial=0.0)))
+
+    @property
     def max_grid_violation_pct(self) -> float:
         return float(max(self.grid_torque_pct.max(initial=0.0), self.grid_speed_pct.max(initial=0.0)))
+
+    def verdict(self, tol_pct: float | None = None) -> str:
+        """One line: is the trajectory executable at the checked rate (within tol_pct)?"""
+        hz = f"{self.rate / 1000:g} kHz" if self.rate >= 1000 else f"{self.rate:g} Hz"
+        tol = 0.0 if tol_pct is None else tol_pct
+        w = self.worst
+        if self.max_any_pct <= tol:
+            within = f"within {tol:g} % of every limit" if tol > 0 else "every limit held"
+            return f"executable at {hz}: yes ({within}; worst {self.max_any_pct:.3g} %)"
+        what = "its torque limit" if w["what"] == "torque" else "its speed limit"
+        hint = "" if tol_pct is not None else "; use --certify 0.5"
+        return (f"executable at {hz}: no (joint {w['joint']} exceeds {what} by {w['pct']:.3g} % at "
+                f"t = {w['t']:.3f} s, segment {w['segment']}{hint})")
 
     def as_dict(self):
         return {"max_violation_pct": self.max_violation_pct,
                 "max_grid_violation_pct": self.max_grid_violation_pct,
+                "max_any_pct": self.max_any_pct, "rate": self.rate, "scheme": self.scheme,
                 "grid_torque_pct": self.grid_torque_pct.tolist(),
                 "between_torque_pct": self.between_torque_pct.tolist(),
                 "grid_speed_pct": self.grid_speed_pct.tolist(),
-                "between_speed_pct": self.between_speed_pct.tolist(), "samples": self.samples}
+                "between_speed_pct": self.between_speed_pct.tolist(), "samples": self.samples,
+                "worst": self.worst}
 
 
 def sample_times(s, sd, rate=1000.0):
-    """(segment index, tau inside the segment, is_grid_point) of the samples."""
+    """(segment index, tau inside the segment, is_grid_point) of the samples: every segment start,
+    the time samples strictly inside, the final point; and the grid times."""
     dt = segment_times(s, sd)
     t_grid = np.concatenate([[0.0], np.cumsum(dt)])
     if not np.isfinite(t_grid[-1]) or t_grid[-1] * rate > MAX_SAMPLES:
@@ -59,7 +116,7 @@ def sample_times(s, sd, rate=1000.0):
     t_fine = np.arange(0.0, t_grid[-1], 1.0 / rate)
     seg = np.clip(np.searchsorted(t_grid, t_fine, side="right") - 1, 0, len(dt) - 1)
     tau = t_fine - t_grid[seg]
-    inner = tau > 1e-12 * max(1.0, t_grid[-1])
+    inner = tau > GRID_TAU * max(1.0, t_grid[-1])
     k_all = np.concatenate([np.arange(len(dt)), seg[inner], [len(dt) - 1]])
     tau_all = np.concatenate([np.zeros(len(dt)), tau[inner], [dt[-1]]])
     grid = np.concatenate([np.ones(len(dt), bool), np.zeros(int(inner.sum()) + 1, bool)])
@@ -81,22 +138,116 @@ def joint_states(path, s_t, sd_t, sdd_t):
     return q, qp, qpp, qp * sd_t[:, None], qp * sdd_t[:, None] + qpp * (sd_t**2)[:, None]
 
 
-def check_profile(robot, path, s, sd, torque, friction, rate=1000.0) -> CheckReport:
-    s, sd = np.asarray(s, float), np.asarray(sd, float)
-    n = robot.nq
-    k, tau, grid, _ = sample_times(s, sd, rate)
-    s_t, sd_t, sdd_t = state_at(s, sd, k, tau)
-    s_t[grid] = s[k[grid]]
-    q, qp, qpp, qd, qdd = joint_states(path, s_t, sd_t, sdd_t)
-    tq = np.array([robot.inverse_dynamics(q[i], qd[i], qdd[i], friction, direction=qp[i]) for i in range(len(k))])
-    lim = robot.torque_limits(qd, torque)
+def _dynamics(robot, q, qp, qd, qdd, torque, friction):
+    """tau, tau_max, torque and speed violation [%] at the samples."""
+    tq = np.array([robot.inverse_dynamics(q[i], qd[i], qdd[i], friction, direction=qp[i]) for i in range(len(q))])
+    tq = tq.reshape(len(q), robot.nq)
+    lim = robot.torque_limits(qd, torque).reshape(len(q), robot.nq)
     with np.errstate(divide="ignore", invalid="ignore"):
         tv = np.where(lim > 0, np.maximum(np.abs(tq) - lim, 0.0) / lim * 100.0,
                       np.where(np.abs(tq) > 0, np.inf, 0.0))
     vv = np.maximum(np.abs(qd) - robot.speed_limits[None, :], 0.0) / robot.speed_limits[None, :] * 100.0
+    return tq, lim, tv, vv
+
+
+def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0) -> Samples:
+    """Both ends of every segment and the time samples at `rate` (t = 0, 1/rate, ... and the
+    final time), each with its exact joint state, torque and limits."""
+    s, sd = np.asarray(s, float), np.asarray(sd, float)
+    dt = segment_times(s, sd)
+    t_grid = np.concatenate([[0.0], np.cumsum(dt)])
+    T = t_grid[-1]
+    if not np.isfinite(T) or T * rate > MAX_SAMPLES:
+        raise ProblemError(f"the profile takes {T:.4g} s: more than {MAX_SAMPLES} samples at {rate:g} Hz "
+                           "(it stands still, or sd is far too small)")
+    K = s.size - 1
+    u = np.diff(sd**2) / (2.0 * np.diff(s))
+    # the grid points: one IK each; the far end of segment k uses the left q'' of point k+1
+    qg, qpg, qppg = path.evaluate(s)
+    qpp_left = qppg.copy()
+    b = np.asarray(path.breakpoints, float)
+    if b.size:
+        hit = np.nonzero(np.min(np.abs(s[:, None] - b[None, :]), axis=1) <= 1e-12)[0]
+        if hit.size:
+            qpp_left[hit] = path.qpp_left(s[hit], qg[hit], qpg[hit])
+    # the time samples at the controller rate
+    t_fine = np.append(np.arange(0.0, T, 1.0 / rate), T)
+    seg = np.clip(np.searchsorted(t_grid, t_fine, side="right") - 1, 0, K - 1)
+    tau = t_fine - t_grid[seg]
+    s_t, sd_t, sdd_t = state_at(s, sd, seg, tau)
+    s_t[-1], sd_t[-1] = s[-1], sd[-1]
+    q_t, qp_t, qpp_t = path.evaluate(np.clip(s_t, 0.0, 1.0))
+    ks = np.arange(K)
+    parts = {  # starts, ends, time samples
+        "t": (t_grid[:-1], t_grid[1:], t_fine), "seg": (ks, ks, seg),
+        "kind": (np.full(K, START), np.full(K, END), np.full(t_fine.size, INNER)),
+        "s": (s[:-1], s[1:], s_t), "sd": (sd[:-1], sd[1:], sd_t), "sdd": (u, u, sdd_t),
+        "q": (qg[:-1], qg[1:], q_t), "qp": (qpg[:-1], qpg[1:], qp_t), "qpp": (qppg[:-1], qpp_left[1:], qpp_t)}
+    a = {k: np.concatenate(v) for k, v in parts.items()}
+    qd = a["qp"] * a["sd"][:, None] + 0.0
+    qdd = a["qp"] * a["sdd"][:, None] + a["qpp"] * (a["sd"] ** 2)[:, None]
+    tq, lim, tv, vv = _dynamics(robot, a["q"], a["qp"], qd, qdd, torque, friction)
+    return Samples(a["t"], a["seg"], a["kind"], a["s"], a["sd"], a["sdd"], a["q"], qd, qdd, tq, lim, tv, vv)
+
+
+def _worst(smp: Samples) -> dict:
+    tv, vv = smp.torque_pct, smp.speed_pct
+    if not len(tv):
+        return {"pct": 0.0, "what": "torque", "joint": 1, "t": 0.0, "s": 0.0, "segment": 0}
+    it, jt = np.unravel_index(int(np.argmax(tv)), tv.shape)
+    iv, jv = np.unravel_index(int(np.argmax(vv)), vv.shape)
+    i, j, what = (it, jt, "torque") if tv[it, jt] >= vv[iv, jv] else (iv, jv, "speed")
+    pct = float(tv[i, j] if what == "torque" else vv[i, j])
+    return {"pct": pct, "what": what, "joint": int(j) + 1, "t": float(smp.t[i]), "s": float(smp.s[i]),
+            "segment": int(smp.seg[i])}
+
+
+def _report(smp: Samples, grid, n, segments, rate, scheme, keep) -> CheckReport:
     z = np.zeros(n)
-    return CheckReport(grid_torque_pct=tv[grid].max(axis=0, initial=0.0) if grid.any() else z,
-                       between_torque_pct=tv[~grid].max(axis=0, initial=0.0) if (~grid).any() else z,
-                       grid_speed_pct=vv[grid].max(axis=0, initial=0.0) if grid.any() else z,
-                       between_speed_pct=vv[~grid].max(axis=0, initial=0.0) if (~grid).any() else z,
-                       samples=int(len(k)))
+    between = ~grid
+    mx = lambda a, m: a[m].max(axis=0, initial=0.0) if m.any() else z  # noqa: E731
+    seg_pct = np.zeros(segments)
+    if segments:
+        np.maximum.at(seg_pct, smp.seg, np.maximum(smp.torque_pct.max(axis=1), smp.speed_pct.max(axis=1)))
+    ctrl = smp.select(smp.kind == INNER) if keep else None
+    return CheckReport(grid_torque_pct=mx(smp.torque_pct, grid), between_torque_pct=mx(smp.torque_pct, between),
+                       grid_speed_pct=mx(smp.speed_pct, grid), between_speed_pct=mx(smp.speed_pct, between),
+                       samples=int(len(smp.t)), rate=float(rate), scheme=scheme, segment_pct=seg_pct,
+                       worst=_worst(smp), controller=ctrl)
+
+
+def check_profile(robot, path, s, sd, torque, friction, rate=1000.0, scheme="collocation",
+                  keep_samples=False) -> CheckReport:
+    """The check of a grid profile (module docstring); keep_samples keeps the controller-rate
+    samples in report.controller (for trajectory_<rate>hz.csv)."""
+    if scheme not in ("collocation", "interpolation"):
+        raise ProblemError(f"unknown scheme {scheme!r}")
+    smp = evaluate_samples(robot, path, s, sd, torque, friction, rate)
+    # a time sample on a segment start repeats that grid point: counted once, as the grid point
+    T = float(smp.t.max(initial=0.0))
+    inner = smp.kind == INNER
+    dup = inner & (smp.t - np.concatenate([[0.0], np.cumsum(segment_times(s, sd))])[smp.seg]
+                   <= GRID_TAU * max(1.0, T))
+    dup[np.nonzero(inner)[0][-1]] = False  # the final point is the end of the last segment: kept
+    grid = (smp.kind == START) | ((smp.kind == END) & (scheme == "interpolation"))
+    stats = ~dup
+    rep = _report(smp.select(stats), grid[stats], robot.nq, len(s) - 1, rate, scheme, False)
+    if keep_samples:
+        rep.controller = smp.select(inner)
+    return rep
+
+
+def check_samples(robot, path, t, s, sd, sdd, torque, friction) -> CheckReport:
+    """The check of a trajectory given sample by sample (t, s, sd, sdd), e.g. at the controller
+    rate: each sample's joint state from the exact path, its torque against its limit."""
+    s, sd, sdd = (np.asarray(a, float) for a in (s, sd, sdd))
+    q, qp, qpp, qd, qdd = joint_states(path, s, sd, sdd)
+    tq, lim, tv, vv = _dynamics(robot, q, qp, qd, qdd, torque, friction)
+    n = robot.nq
+    idx = np.arange(len(t))
+    smp = Samples(np.asarray(t, float), idx, np.full(len(t), INNER), s, sd, sdd, q, qd, qdd, tq, lim, tv, vv)
+    dts = np.diff(np.asarray(t, float))
+    rate = float(1.0 / np.median(dts)) if dts.size else 0.0
+    rep = _report(smp, np.ones(len(t), bool), n, len(t), rate, "samples", False)
+    rep.segment_pct = None
+    return rep

@@ -1,5 +1,6 @@
 """Solve one problem with one solver and evaluate it the same way for every solver: metrics from
-the profile, the independent check, and the summary row of the paper's figures."""
+the profile, the independent check, and the summary row of the paper's figures; with `certify`,
+the certified refinement loop (certify.py) around the solve."""
 
 import dataclasses
 import time
@@ -9,14 +10,20 @@ import numpy as np
 
 from ..errors import TotpError
 from ..solvers.base import Solution
+from .certify import Certification, certify as certify_loop
 from .checker import CheckReport, check_profile
 from .metrics import metrics
+
+UNCERTIFIED = "uncertified"   # status of a run whose certification failed (the profile holds at grid points)
 
 SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "grid_m", "seed", "status",
                    "execution_time", "return", "computation_time", "first_success_episode", "converged",
                    "convergence_episode", "max_violation_pct",
                    # beyond the paper's figures
-                   "max_grid_violation_pct", "exact", "build_time", "solve_time", "discretisation", "reason"]
+                   "max_grid_violation_pct", "exact", "build_time", "solve_time", "discretisation", "reason",
+                   # executability (the constraint scheme and certified refinement)
+                   "scheme", "check_rate_hz", "executable", "certified", "certify_tolerance_pct", "certify_rounds",
+                   "final_points", "execution_time_uncertified", "initial_points"]
 
 
 @dataclass
@@ -26,6 +33,7 @@ class RunResult:
     check: CheckReport | None
     settings: dict
     row: dict = field(default_factory=dict)
+    certification: Certification | None = None
 
 
 def solve_safely(solver, problem) -> Solution:
@@ -45,7 +53,7 @@ def _blank(v):
     return "" if v is None else v
 
 
-def summary_row(problem, solver, solution, check) -> dict:
+def summary_row(problem, solver, solution, check, cert=None, initial_points=None, verdict_tol=None) -> dict:
     m = metrics(solution)
     st = solver.settings
     grid = solver.capabilities.grid
@@ -67,13 +75,49 @@ def summary_row(problem, solver, solution, check) -> dict:
         "max_grid_violation_pct": check.max_grid_violation_pct if check else "",
         "exact": solution.exact, "build_time": solution.build_time, "solve_time": solution.solve_time,
         "discretisation": problem.disc.kind, "reason": solution.reason,
+        "scheme": problem.scheme, "check_rate_hz": check.rate if check else "",
+        "executable": (check.max_any_pct <= (EXECUTABLE_TOL_PCT if verdict_tol is None else verdict_tol))
+        if check else "",
+        "certified": cert.certified if cert else "",
+        "certify_tolerance_pct": cert.tolerance_pct if cert else "",
+        "certify_rounds": cert.n_rounds if cert else "",
+        "final_points": problem.N,
+        "execution_time_uncertified": (cert.execution_time_uncertified if cert else
+                                       (m.execution_time if solution.ok else "")),
+        "initial_points": problem.N if initial_points is None else initial_points,
     }
 
 
-def run(problem, solver, check=True, rate=1000.0) -> RunResult:
+EXECUTABLE_TOL_PCT = 0.5   # the `executable` verdict without --certify: worst violation at most this [%]
+
+
+def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, keep_samples=False) -> RunResult:
+    """Solve and check once; with certify = TOL [%], the certified refinement loop (certify.py)."""
+    settings = dataclasses.asdict(solver.settings)
+    if certify is not None:
+        n0 = problem.N
+        t0 = time.perf_counter()
+        sol, problem, rep, cert = certify_loop(problem, lambda p: solve_safely(solver, p), certify, rate, max_rounds)
+        total = time.perf_counter() - t0
+        if sol.ok:
+            if keep_samples:  # the controller-rate samples of the final profile
+                rep = check_profile(problem.robot, problem.path, sol.s, sol.sd, problem.torque, problem.friction,
+                                    rate=rate, scheme=problem.scheme, keep_samples=True)
+            # computation time = the whole loop: solve_time sums the solver's time of every round,
+            # build_time the rest (rebuilding the problem on new points, the checks)
+            sol.solve_time = sum(r["solve_time"] for r in cert.rounds)
+            sol.build_time = max(total - sol.solve_time, 0.0)
+            sol.extras["certification"] = cert.as_dict()
+            if not cert.certified:
+                sol.status = UNCERTIFIED
+                sol.reason = cert.reason + (f"; {sol.reason}" if sol.reason else "")
+        elif cert.n_rounds > 1:
+            sol.reason = cert.reason
+        row = summary_row(problem, solver, sol, rep, cert, initial_points=n0, verdict_tol=certify)
+        return RunResult(sol, problem, rep, settings, row, cert)
     sol = solve_safely(solver, problem)
     rep = None
     if check and sol.ok:
-        rep = check_profile(problem.robot, problem.path, sol.s, sol.sd, problem.torque, problem.friction, rate=rate)
-    settings = dataclasses.asdict(solver.settings)
+        rep = check_profile(problem.robot, problem.path, sol.s, sol.sd, problem.torque, problem.friction, rate=rate,
+                            scheme=problem.scheme, keep_samples=keep_samples)
     return RunResult(sol, problem, rep, settings, summary_row(problem, solver, sol, rep))

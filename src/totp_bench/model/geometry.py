@@ -104,16 +104,18 @@ class PiecewiseCurve:
     def piece_edges(self):
         return self._edges.copy()
 
-    def _piece(self, s):
-        i = np.searchsorted(self._edges, s, side="right") - 1
+    def _piece(self, s, side="right"):
+        i = np.searchsorted(self._edges, s, side=side) - 1
         return np.clip(i, 0, len(self.pieces) - 1)
 
-    def evaluate(self, s):
-        """p, dp/ds, d2p/ds2 at s (arrays of shape (len(s), 3)); at a breakpoint the piece ahead."""
+    def evaluate(self, s, side="right"):
+        """p, dp/ds, d2p/ds2 at s (arrays of shape (len(s), 3)); at a breakpoint the piece ahead,
+        or with side="left" the piece behind (its one-sided p'', used by the far end of the segment
+        that arrives there, interpolation scheme)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
         L = self.length
         p = np.empty((s.size, 3)); dp = np.empty_like(p); ddp = np.empty_like(p)
-        piece = self._piece(s)
+        piece = self._piece(s, side)
         ell = (s - self._edges[piece]) * L  # arc length inside the piece
         for k, pc in enumerate(self.pieces):
             mask = piece == k

@@ -8,7 +8,8 @@
   Cartesian path).
 
 At a breakpoint (line/arc junction) q'' jumps; every function here returns the one-sided value of
-the piece AHEAD (s+), the value the constraints of the segment starting there use."""
+the piece AHEAD (s+), the value the constraints of the segment starting there use, except
+`qpp_left`, the value of the piece BEHIND (s-), used by the segment arriving there."""
 
 import tomllib
 from abc import ABC, abstractmethod
@@ -32,6 +33,11 @@ class JointPath(ABC):
     @abstractmethod
     def evaluate(self, s):
         """q, q', q'' at the given s (each shape (len(s), n))."""
+
+    def qpp_left(self, s, q, qp):
+        """q'' of the piece behind s (s-), given q and q' there (continuous); equal to the value
+        ahead except at a breakpoint. A path without breakpoints returns its q''."""
+        return self.evaluate(s)[2]
 
     def pieces(self):
         """Edges of the smooth pieces, [0, b1, ..., 1]."""
@@ -153,6 +159,16 @@ class CartesianPath(JointPath):
             if bad.size:
                 raise self._error(f"the path meets a kinematic singularity at s = {targets[bad[0]]:.6f}")
         return Q, QP, QPP
+
+    def qpp_left(self, s, q, qp):
+        """q'' from the piece behind s (module docstring); only breakpoints differ from evaluate."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        q = np.atleast_2d(q)
+        out = np.empty((s.size, self.n))
+        P, DP, DDP = self.geometry.evaluate(s, side="left")
+        for i in range(s.size):
+            out[i] = self._derivatives(DP[i], DDP[i], q[i])[1]
+        return out
 
     @staticmethod
     def _predict(q, qp, qpp, h):

@@ -9,7 +9,15 @@ with L_j the joint-side torque-speed curve of the active mode. Each joint gives 
 their intersection is [u_lo, u_hi]. The state is infeasible when u_lo > u_hi. The ends are
 returned as computed (on the MVC they may cross by round-off, which callers judge with their own
 tolerance); (inf, -inf) marks a state past a speed limit, or where a joint with m_j = 0 (it does
-not respond to u at that point) has |c x + f sd + g| > L."""
+not respond to u at that point) has |c x + f sd + g| > L.
+
+`segment_bounds` is the interval of a segment's acceleration under either constraint scheme
+(problem.py): under interpolation u_k must also lie in the interval of the far end
+(s_{k+1}, sqrt(x_k + 2 Delta_k u_k)), computed with the left coefficients of point k+1. That set
+of u is found inside [u_lo, u_hi] of the near end by bisection (FAR_BISECT steps; the ends returned
+are on the feasible side), assuming it is one interval, as the greedy passes of every
+integration-type solver assume for the near end; where neither end of [u_lo, u_hi] holds at the
+far end, FAR_SCAN interior samples look for a feasible u first."""
 
 import math
 
@@ -20,6 +28,9 @@ M_TOL = 1e-12     # |m_j| below this: the joint is treated as not responding to 
 V_TOL = 1e-9      # relative tolerance on the joint speed limit
 # fast-math without the no-inf/no-nan assumptions: the kernels signal infeasibility with inf
 FAST = {"nsz", "arcp", "contract", "afn"}
+FAR_BISECT = 56   # bisection steps for an end of the far-end set (relative width 2^-56)
+FAR_SCAN = 32     # interior samples when neither end of the near interval holds at the far end
+FAR_RTOL = 1e-12  # slack of the far-end test, relative to the size of its u-interval
 
 
 @njit(cache=True, inline="always", fastmath=FAST)
@@ -104,3 +115,72 @@ def mvc_arrays(sd_vel, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, lim_n, sca
                 b = mid
         out[k] = a
     return out
+
+
+@njit(cache=True)
+def far_ok(k1, x1, u, args):
+    """Whether acceleration u holds at point k1 with x1 = sd^2 (the far end of segment k1 - 1),
+    with the left coefficients (c_left, qpp_left) of k1."""
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+    if x1 < 0.0:
+        if x1 < -1e-14:
+            return False
+        x1 = 0.0
+    lo, hi = accel_bounds_arrays(k1, math.sqrt(x1), m, cL, f, g, qp, qL, vmax, amax, lw, lT, ln)
+    if lo > hi + FAR_RTOL * (1.0 + abs(lo) + abs(hi)):
+        return False
+    tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))
+    return lo - tol <= u <= hi + tol
+
+
+@njit(cache=True)
+def segment_bounds(k, sd, dk, args):
+    """(u_lo, u_hi) of segment k starting at (s_k, sd) under the problem's scheme (module
+    docstring); (inf, -inf) when no u satisfies both ends."""
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+    lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+    if not interp or lo > hi:
+        return lo, hi
+    x = sd * sd
+    if lo < -x / (2.0 * dk):   # x_{k+1} >= 0
+        lo = -x / (2.0 * dk)
+    if lo > hi:
+        return math.inf, -math.inf
+    ok_hi = far_ok(k + 1, x + 2.0 * dk * hi, hi, args)
+    ok_lo = far_ok(k + 1, x + 2.0 * dk * lo, lo, args)
+    if ok_hi and ok_lo:
+        return lo, hi
+    a = math.nan                 # a feasible u inside (lo, hi)
+    if ok_lo:
+        a = lo
+    elif ok_hi:
+        a = hi
+    else:
+        for i in range(1, FAR_SCAN):
+            v = lo + (hi - lo) * i / FAR_SCAN
+            if far_ok(k + 1, x + 2.0 * dk * v, v, args):
+                a = v
+                break
+        if a != a:
+            return math.inf, -math.inf
+    top = hi
+    if not ok_hi:              # largest feasible u in [a, hi)
+        p, q = a, hi
+        for _ in range(FAR_BISECT):
+            mid = 0.5 * (p + q)
+            if far_ok(k + 1, x + 2.0 * dk * mid, mid, args):
+                p = mid
+            else:
+                q = mid
+        top = p
+    bot = lo
+    if not ok_lo:              # smallest feasible u in (lo, a]
+        p, q = lo, a
+        for _ in range(FAR_BISECT):
+            mid = 0.5 * (p + q)
+            if far_ok(k + 1, x + 2.0 * dk * mid, mid, args):
+                q = mid
+            else:
+                p = mid
+        bot = q
+    return bot, top

@@ -6,8 +6,18 @@ Points s_0 < ... < s_{N-1}; at each point the coefficients of
     g = G(q) + Fc sgn(q') (friction 'coulomb' or 'full')
 from pinocchio's rnea (the armature, i.e. the reflected rotor inertia, included):
     g_rigid = rnea(q, 0, 0), m = rnea(q, 0, q') - g_rigid, c = rnea(q, q', q'') - g_rigid.
-Collocation: x = sd^2, u_k constant on segment k, x_{k+1} = x_k + 2 Delta_k u_k (17); the
-constraints are imposed at (s_k, sd_k, u_k).
+Two constraint schemes (toppra's names), `scheme`:
+  - collocation (the paper's, eqs. 16-17): x = sd^2, u_k constant on segment k,
+    x_{k+1} = x_k + 2 Delta_k u_k; the limits are imposed at (s_k, sd_k, u_k) only, so between
+    points they hold up to an O(Delta) error;
+  - interpolation: each segment's limits are imposed at both of its ends with the segment's own
+    acceleration, at (s_k, x_k, u_k) and at (s_{k+1}, x_{k+1}, u_k); the error between points is
+    O(Delta^2). The far-end rows are the same family alpha u + beta x + gamma sqrt(x) + delta in
+    the segment's variables (u_k, x_{k+1}), with the coefficients of point k+1 taken from the
+    piece BEHIND it (c_left, qpp_left: the one-sided q'' of the segment's own piece; they differ
+    from c, qpp at path junctions only). In the kernels: u_k must lie in the u-interval of
+    (k, sd_k) and in that of (k+1, sd_{k+1}) computed with the left coefficients
+    (bounds.segment_bounds).
 
 sgn(q') (eq. 8) uses a dead band: |q'_j| <= QD_DEADBAND = 1e-9 counts as 0 (the wrist joint of the
 reference path has q'_4 = 0 up to round-off); the checker uses the same band (model.robot)."""
@@ -19,8 +29,9 @@ import pinocchio as pin
 
 from ..errors import ProblemError
 from ..model.robot import FRICTION_MODES, QD_DEADBAND, TORQUE_MODES
-from .bounds import accel_bounds_arrays, mvc_arrays
+from .bounds import accel_bounds_arrays, mvc_arrays, segment_bounds
 
+SCHEMES = ("collocation", "interpolation")
 
 
 @dataclass
@@ -44,7 +55,16 @@ class DiscreteProblem:
     lim_T: np.ndarray
     lim_n: np.ndarray
     curves: list
+    scheme: str = "collocation"
+    c_left: np.ndarray = None     # c with the q'' of the piece behind each point (interpolation)
+    qpp_left: np.ndarray = None
     _mvc: np.ndarray = field(default=None, repr=False)
+
+    def __post_init__(self):
+        if self.scheme not in SCHEMES:
+            raise ProblemError(f"unknown scheme {self.scheme!r}; use one of {', '.join(SCHEMES)}")
+        if self.qpp_left is None:
+            self.qpp_left, self.c_left = self.qpp, self.c
 
     # --- shape -------------------------------------------------------------------------
     @property
@@ -61,15 +81,25 @@ class DiscreteProblem:
         return np.diff(self.s)
 
     @property
+    def interpolation(self) -> bool:
+        return self.scheme == "interpolation"
+
+    @property
     def kernel_args(self):
-        """The arrays the compiled kernels take after (k, sd)."""
+        """The arrays the compiled kernels take after (k, sd): the 11 of accel_bounds_arrays, then
+        the scheme flag and the far-end (left) coefficients c_left, qpp_left."""
         return (self.m, self.c, self.f, self.g, self.qp, self.qpp, self.vmax, self.amax,
-                self.lim_w, self.lim_T, self.lim_n)
+                self.lim_w, self.lim_T, self.lim_n, self.interpolation, self.c_left, self.qpp_left)
 
     # --- the u-interval and the MVC ----------------------------------------------------
     def accel_bounds(self, k: int, sd: float):
         """(u_lo, u_hi) at point k and pseudo-velocity sd (eqs. 19-20); (inf, -inf) if infeasible."""
-        return accel_bounds_arrays(int(k), float(sd), *self.kernel_args)
+        return accel_bounds_arrays(int(k), float(sd), *self.kernel_args[:11])
+
+    def segment_bounds(self, k: int, sd: float):
+        """(u_lo, u_hi) of segment k from (s_k, sd): accel_bounds under collocation; under
+        interpolation also u in the interval of the far end (s_{k+1}, sqrt(sd^2 + 2 Delta_k u))."""
+        return segment_bounds(int(k), float(sd), float(self.s[k + 1] - self.s[k]), self.kernel_args)
 
     @property
     def sd_velocity_limit(self) -> np.ndarray:
@@ -85,7 +115,7 @@ class DiscreteProblem:
         if not np.all(np.isfinite(sdv)):
             k = int(np.nonzero(~np.isfinite(sdv))[0][0])
             raise ProblemError(f"the path does not move at s = {self.s[k]:.6f} (q' = 0): no finite speed limit")
-        return mvc_arrays(sdv, *self.kernel_args)
+        return mvc_arrays(sdv, *self.kernel_args[:11])
 
     @property
     def mvc(self) -> np.ndarray:
@@ -97,8 +127,8 @@ class DiscreteProblem:
         """The first `points` points as a problem of their own (warm-up of compiled solvers)."""
         import dataclasses
         sl = slice(0, int(points))
-        arrays = {k: getattr(self, k)[sl] for k in ("s", "q", "qp", "qpp", "m", "c", "f", "g")}
-        disc = dataclasses.replace(self.disc, **{k: getattr(self.disc, k)[sl] for k in ("s", "q", "qp", "qpp")})
+        arrays = {k: getattr(self, k)[sl] for k in ("s", "q", "qp", "qpp", "m", "c", "f", "g", "c_left", "qpp_left")}
+        disc = dataclasses.replace(self.disc, **{k: getattr(self.disc, k)[sl] for k in ("s", "q", "qp", "qpp", "qpp_left")})
         return dataclasses.replace(self, disc=disc, _mvc=None, **arrays)
 
     def infeasible_at_rest(self):
@@ -115,10 +145,15 @@ class DiscreteProblem:
         return np.array([self.curves[j](w[j]) for j in range(self.n)])
 
     # --- canonical rows alpha u + beta x + gamma sqrt(x) + delta <= 0 (methods.md sec. 0) --
-    def rows(self, include_velocity=True):
+    def rows(self, include_velocity=True, side="ahead"):
         """Rows per point, each divided by a positive scale (its torque or speed bound) so that
         all rows are O(1). Returns alpha, beta, gamma, delta of shape (N, R) and a list of R
-        labels. Exact only for concave torque-speed curves (min over the segment lines)."""
+        labels. Exact only for concave torque-speed curves (min over the segment lines).
+        side="behind": with the coefficients of the piece behind each point (c_left, qpp_left),
+        the rows of the far end of the segment arriving there (interpolation scheme)."""
+        if side not in ("ahead", "behind"):
+            raise ValueError(f"side must be 'ahead' or 'behind', got {side!r}")
+        cc, qpp = (self.c, self.qpp) if side == "ahead" else (self.c_left, self.qpp_left)
         A, B, G, D, labels = [], [], [], [], []
         aq = np.abs(self.qp)
         for j, curve in enumerate(self.curves):
@@ -132,14 +167,14 @@ class DiscreteProblem:
                 sc = 1.0 / max(abs(a), 1e-12)
                 for sign in (1.0, -1.0):
                     A.append(sign * self.m[:, j] * sc)
-                    B.append(sign * self.c[:, j] * sc)
+                    B.append(sign * cc[:, j] * sc)
                     G.append((sign * self.f[:, j] - b * aq[:, j]) * sc)
                     D.append((sign * self.g[:, j] - a) * sc)
                     labels.append(f"tau{j + 1}{'+' if sign > 0 else '-'}seg{i}")
             if np.isfinite(self.amax[j]):
                 sc = 1.0 / self.amax[j]
                 for sign in (1.0, -1.0):
-                    A.append(sign * self.qp[:, j] * sc); B.append(sign * self.qpp[:, j] * sc)
+                    A.append(sign * self.qp[:, j] * sc); B.append(sign * qpp[:, j] * sc)
                     G.append(np.zeros(self.N)); D.append(np.full(self.N, -1.0))
                     labels.append(f"qdd{j + 1}{'+' if sign > 0 else '-'}")
             if include_velocity:
@@ -148,15 +183,21 @@ class DiscreteProblem:
                 labels.append(f"qd{j + 1}")
         return (np.stack(A, 1), np.stack(B, 1), np.stack(G, 1), np.stack(D, 1), labels)
 
-    def variant(self, torque=None, friction=None) -> "DiscreteProblem":
+    def variant(self, torque=None, friction=None, scheme=None) -> "DiscreteProblem":
         """The same robot, path and points under other limits (reuses the IK of the points); the
         prior knowledge of IQL/IAVRL is the NIGM solution of variant(torque='constant')."""
         return build_problem(self.robot, self.path, self.disc, torque=torque or self.torque,
-                             friction=friction or self.friction)
+                             friction=friction or self.friction, scheme=scheme or self.scheme)
+
+    def with_points(self, disc) -> "DiscreteProblem":
+        """The same robot, path, limits and scheme on another discretisation (refinement)."""
+        return build_problem(self.robot, self.path, disc, torque=self.torque, friction=self.friction,
+                             scheme=self.scheme)
 
     def describe(self) -> dict:
         return {"robot": self.robot.name, "path": self.path.name, "torque": self.torque,
-                "friction": self.friction, "points": self.N, "discretisation": self.disc.kind}
+                "friction": self.friction, "points": self.N, "discretisation": self.disc.kind,
+                "scheme": self.scheme}
 
 
 def _limit_tables(curves):
@@ -189,19 +230,29 @@ def coefficients(robot, q, qp, qpp, friction):
     return m, c, f, g
 
 
-def build_problem(robot, path, disc, torque="speed-dependent", friction="full") -> DiscreteProblem:
+def build_problem(robot, path, disc, torque="speed-dependent", friction="full",
+                  scheme="collocation") -> DiscreteProblem:
     if torque not in TORQUE_MODES:
         raise ProblemError(f"unknown torque mode {torque!r}; use one of {', '.join(TORQUE_MODES)}")
     if friction not in FRICTION_MODES:
         raise ProblemError(f"unknown friction mode {friction!r}; use one of {', '.join(FRICTION_MODES)}")
     qp = disc.qp.copy()
     qp[np.abs(qp) <= QD_DEADBAND] = 0.0   # round-off of a joint the path does not move
+    if scheme not in SCHEMES:
+        raise ProblemError(f"unknown scheme {scheme!r}; use one of {', '.join(SCHEMES)}")
     qpp = disc.qpp.copy()
     qpp[np.abs(qpp) <= QD_DEADBAND] = 0.0
     m, c, f, g = coefficients(robot, disc.q, qp, qpp, friction)
+    qpp_left = disc.qpp_left.copy()
+    qpp_left[np.abs(qpp_left) <= QD_DEADBAND] = 0.0
+    c_left = c.copy()
+    junction = np.nonzero(np.any(qpp_left != qpp, axis=1))[0]
+    if junction.size:  # c = M(q) q'' + C(q, q') q': only the q'' term differs
+        c_left[junction] = coefficients(robot, disc.q[junction], qp[junction], qpp_left[junction], "none")[1]
     curves = robot.curves(torque)
     W, T, cnt = _limit_tables(curves)
     return DiscreteProblem(robot=robot, path=path, disc=disc, torque=torque, friction=friction,
                            s=disc.s.copy(), q=disc.q.copy(), qp=qp, qpp=qpp, m=m, c=c, f=f, g=g,
                            vmax=robot.speed_limits.astype(float), amax=robot.acceleration_limits.astype(float),
-                           lim_w=W, lim_T=T, lim_n=cnt, curves=curves)
+                           lim_w=W, lim_T=T, lim_n=cnt, curves=curves, scheme=scheme, c_left=c_left,
+                           qpp_left=qpp_left)

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..problem.bounds import accel_bounds_arrays
+from ..problem.bounds import accel_bounds_arrays, far_ok
 from .base import Capabilities, Settings, Solution, Solver, failed
 from .ni_like import RANGE_TOL, grid_delta, level_floor, nigm_kernel  # NIGM's rounding, shared
 
@@ -63,12 +63,66 @@ def level_ceil(v, delta):
     return j
 
 
+@njit(cache=True, inline="always")
+def far_level_ok(k, i, j, s, delta, args):
+    """Interpolation scheme: does the step (k, i) -> (k+1, j) hold the limits at its far end
+    (k+1, j delta) with its own acceleration?"""
+    a, b = i * delta, j * delta
+    return far_ok(k + 1, b * b, (b * b - a * a) / (2.0 * (s[k + 1] - s[k])), args)
+
+
+@njit(cache=True)
+def far_levels(k, i, jlo, jhi, s, delta, args):
+    """[jlo, jhi] narrowed to the levels whose step also holds at the far end (interpolation),
+    assuming they form one run of levels (as the near-end range does): bisection on the levels
+    from a feasible one (an end, or one of 32 evenly spaced levels)."""
+    ok_hi = far_level_ok(k, i, jhi, s, delta, args)
+    ok_lo = far_level_ok(k, i, jlo, s, delta, args)
+    if ok_hi and ok_lo:
+        return jlo, jhi
+    a = -1
+    if ok_lo:
+        a = jlo
+    elif ok_hi:
+        a = jhi
+    else:
+        n = min(32, jhi - jlo)
+        for t in range(1, n):
+            j = jlo + (jhi - jlo) * t // n
+            if far_level_ok(k, i, j, s, delta, args):
+                a = j
+                break
+        if a < 0:
+            return 1, 0
+    top, bot = jhi, jlo
+    if not ok_hi:               # largest feasible level in [a, jhi)
+        p, q = a, jhi
+        while q - p > 1:
+            mid = (p + q) // 2
+            if far_level_ok(k, i, mid, s, delta, args):
+                p = mid
+            else:
+                q = mid
+        top = p
+    if not ok_lo:               # smallest feasible level in (jlo, a]
+        p, q = jlo, a
+        while q - p > 1:
+            mid = (p + q) // 2
+            if far_level_ok(k, i, mid, s, delta, args):
+                q = mid
+            else:
+                p = mid
+        bot = q
+    return bot, top
+
+
 @njit(cache=True)
 def action_range(k, i, s, delta, M, args):
     """Levels [jlo, jhi] reachable from (k, i) at point k+1 (eqs. 19-22); empty (jlo > jhi) when
     the state violates (u_lo > u_hi or a velocity limit) or cannot move. Point k+1 = N-1 admits
-    only j = 0, and only if sd_min,k+1 = 0."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln = args
+    only j = 0, and only if sd_min,k+1 = 0. Under the interpolation scheme the range keeps only
+    the levels whose step also holds the limits at (k+1, j delta) (far_levels)."""
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
     sd = i * delta
     lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
     if lo > hi:
@@ -79,8 +133,13 @@ def action_range(k, i, s, delta, M, args):
         return 1, 0
     jlo = level_ceil(math.sqrt(max(0.0, sd * sd + 2.0 * dk * lo)), delta)
     if k + 2 == s.size:
-        return (0, 0) if jlo == 0 else (1, 0)
-    return max(jlo, 1), min(M, level_floor(math.sqrt(smax2), delta))
+        if jlo == 0 and (not interp or far_level_ok(k, i, 0, s, delta, args)):
+            return 0, 0
+        return 1, 0
+    jlo, jhi = max(jlo, 1), min(M, level_floor(math.sqrt(smax2), delta))
+    if interp and jlo <= jhi:
+        return far_levels(k, i, jlo, jhi, s, delta, args)
+    return jlo, jhi
 
 
 @njit(cache=True, inline="always")

@@ -1,13 +1,15 @@
 """Compiled phase-plane kernels shared by the integration-type solvers (NI-like, NIGM,
-reachability, the grid learners). All work in x = sd^2 on the collocation model
-x_{k+1} = x_k + 2 Delta_k u_k with u_k in [u_lo(k, sd_k), u_hi(k, sd_k)]."""
+reachability, the grid learners). All work in x = sd^2 on the model x_{k+1} = x_k + 2 Delta_k u_k
+with u_k in the segment interval [u_lo, u_hi] of bounds.segment_bounds: the u-interval of
+(k, sd_k) under collocation, intersected with that of the far end (k+1, sd_{k+1}) under
+interpolation."""
 
 import math
 
 import numpy as np
 from numba import njit
 
-from ..problem.bounds import accel_bounds_arrays
+from ..problem.bounds import segment_bounds
 
 BISECT = 60
 
@@ -18,18 +20,17 @@ def max_x_reaching(k, dk, target, xmax, args):
     `target` at k+1: x + 2 dk u_lo(k, sqrt x) <= target, with a non-empty u-interval.
     Bisection assumes that set is an interval [0, x*] (x + 2 dk u_lo nondecreasing, the greedy
     condition). Returns -1 if even x = 0 fails."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln = args
-    lo, hi = accel_bounds_arrays(k, math.sqrt(xmax), m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+    lo, hi = segment_bounds(k, math.sqrt(xmax), dk, args)
     if lo <= hi and xmax + 2.0 * dk * lo <= target:
         return xmax
-    lo, hi = accel_bounds_arrays(k, 0.0, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+    lo, hi = segment_bounds(k, 0.0, dk, args)
     if lo > hi or 2.0 * dk * lo > target:
         return -1.0
     a = 0.0
     b = xmax
     for _ in range(BISECT):
         mid = 0.5 * (a + b)
-        lo, hi = accel_bounds_arrays(k, math.sqrt(mid), m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+        lo, hi = segment_bounds(k, math.sqrt(mid), dk, args)
         if lo <= hi and mid + 2.0 * dk * lo <= target:
             a = mid
         else:
@@ -63,12 +64,11 @@ def forward_under(s, B, args):
     1 = the required deceleration is below u_lo (greedy condition fails), 2 = infeasible state,
     3 = the profile would stand still (x_k = x_{k+1} = 0: infinite time). A single interior
     point at rest is allowed (the arm stops there and starts again)."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln = args
     N = s.size
     x = np.zeros(N)
     for k in range(N - 1):
         dk = s[k + 1] - s[k]
-        lo, hi = accel_bounds_arrays(k, math.sqrt(x[k]), m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+        lo, hi = segment_bounds(k, math.sqrt(x[k]), dk, args)
         if lo > hi:
             return x, k, 2
         nxt = x[k] + 2.0 * dk * hi

@@ -16,7 +16,9 @@ import numpy as np
 from ..errors import SettingsError, SolverNotFound
 from ..locations import solvers_dir
 
-STATUSES = ("optimal", "feasible", "infeasible", "failed")
+STATUSES = ("optimal", "feasible", "infeasible", "failed", "uncertified")
+# "uncertified": set by certified refinement (evaluation/certify.py), never by a solver: the
+# profile holds the limits at its grid points but failed the check at the controller rate
 
 
 @dataclass(frozen=True)
@@ -42,7 +44,8 @@ class Solution:
 
     @property
     def ok(self) -> bool:
-        return self.status in ("optimal", "feasible")
+        """A profile that holds the limits at its grid points (optimal, feasible, uncertified)."""
+        return self.status in ("optimal", "feasible", "uncertified")
 
     @property
     def computation_time(self) -> float:

@@ -2,16 +2,20 @@
 
 Variables y_k = sd_k (N; not x = sd^2, which avoids the infinite slope of sqrt at rest) and
 a_k = u_k (N-1). Minimise sum_k 2 Delta_k / (y_k + y_{k+1}) subject to
-    y_{k+1}^2 - y_k^2 = 2 Delta_k a_k          (collocation, eq. 17)
-    alpha a_k + beta y_k^2 + gamma y_k + delta <= 0   at k = 0..N-2, every row exactly
+    y_{k+1}^2 - y_k^2 = 2 Delta_k a_k          (eq. 17)
+    alpha a_seg + beta y_pt^2 + gamma y_pt + delta <= 0   for every row block, every row exactly
     0 <= y_k <= sd_vel_k,  y_0 = y_{N-1} = 0
-with the shared rows of socp.Rows (each motor-curve segment its own smooth row, no min/abs).
-IPOPT: exact Hessian, MUMPS, mu_strategy adaptive, tol `tol`.
+with the shared rows of socp.Rows (each motor-curve segment its own smooth row, no min/abs). A row
+block uses the acceleration of segment seg and the state of point pt: collocation seg = pt = k,
+k = 0..N-2; interpolation adds the far ends, seg = k with pt = k+1 and the rows of point k+1 from
+the piece behind it (socp.py, problem.py). IPOPT: exact Hessian, MUMPS, mu_strategy adaptive,
+tol `tol`.
 
-Compile once per shape: the rows enter as the NLP parameter vector, so the graph and the IPOPT
-interface are built once per (N, R, options) and cached. The graph is vectorised: a handful of
-matrix-valued MX nodes, no Python loop over N (an SX graph of the same expressions takes 0.8 s
-to build at N = 527, R = 24; this one 0.1 s, and IPOPT's iterations cost the same).
+Compile once per shape: the rows enter as the NLP parameter vector and the block selections
+(seg, pt) as constant sparse matrices, so the graph and the IPOPT interface are built once per
+(N, R, scheme, options) and cached. The graph is vectorised: a handful of matrix-valued MX nodes,
+no Python loop over N (an SX graph of the same expressions takes 0.8 s to build at N = 527,
+R = 24; this one 0.1 s, and IPOPT's iterations cost the same).
 
 Start: the `scp` (default) or `socp` solution, or a cold guess y = mvc / 2 ("none"). IPOPT's
 return status is kept in extras["ipopt_status"]: "Solve_Succeeded" gives "optimal" (a local
@@ -27,7 +31,7 @@ import numpy as np
 
 from ..errors import ProblemError
 from .base import Capabilities, Settings, Solution, Solver, failed, make_solver, register
-from .socp import Rows, make_feasible, rest_infeasibility
+from .socp import Rows, make_feasible, rest_infeasibility, row_blocks
 
 WARM_STARTS = ("scp", "socp", "none")
 IPOPT_STATUS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "feasible"}
@@ -46,16 +50,27 @@ def _ipopt_options(settings) -> dict:
             "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
 
 
-def build_nlp(N: int, R: int, options: dict):
-    """The IPOPT solver of the NLP for N points and R rows per point; parameters
-    p = [vec(alpha); vec(beta); vec(gamma); vec(delta); Delta] (column-major (N-1) x R)."""
+def _selection(idx, n: int) -> ca.DM:
+    """The constant sparse (len(idx), n) matrix whose row i picks entry idx[i]."""
+    m = len(idx)
+    return ca.DM(ca.Sparsity.triplet(m, n, list(range(m)), [int(i) for i in idx]), 1.0)
+
+
+def build_nlp(N: int, R: int, options: dict, scheme: str = "collocation"):
+    """The IPOPT solver of the NLP for N points, R rows per block and the blocks (seg, pt) of the
+    scheme (socp.row_blocks, M of them); parameters
+    p = [vec(alpha); vec(beta); vec(gamma); vec(delta); Delta] (column-major M x R)."""
     K = N - 1
+    seg, pt = row_blocks(N, scheme)
+    M = len(seg)
     y = ca.MX.sym("y", N)
     a = ca.MX.sym("a", K)
-    alpha, beta, gamma, delta = (ca.MX.sym(n, K, R) for n in ("alpha", "beta", "gamma", "delta"))
+    alpha, beta, gamma, delta = (ca.MX.sym(n, M, R) for n in ("alpha", "beta", "gamma", "delta"))
     ds = ca.MX.sym("ds", K)
+    a_b = ca.mtimes(_selection(seg, K), a)      # the acceleration of each block's segment
+    y_b = ca.mtimes(_selection(pt, N), y)       # the state of each block's point
+    rows = (alpha * ca.repmat(a_b, 1, R) + beta * ca.repmat(y_b**2, 1, R) + gamma * ca.repmat(y_b, 1, R) + delta)
     yk = y[:K]
-    rows = (alpha * ca.repmat(a, 1, R) + beta * ca.repmat(yk**2, 1, R) + gamma * ca.repmat(yk, 1, R) + delta)
     nlp = {"x": ca.vertcat(y, a),
            "p": ca.vertcat(ca.vec(alpha), ca.vec(beta), ca.vec(gamma), ca.vec(delta), ds),
            "f": ca.sum1(2.0 * ds / (yk + y[1:])),
@@ -63,12 +78,12 @@ def build_nlp(N: int, R: int, options: dict):
     return ca.nlpsol("totp", "ipopt", nlp, options)
 
 
-def nlp_solver(N: int, R: int, options: dict):
-    """(the cached IPOPT solver for this shape and these options, whether it was cached)."""
-    key = (N, R, tuple(sorted(options.items())))
+def nlp_solver(N: int, R: int, options: dict, scheme: str = "collocation"):
+    """(the cached IPOPT solver for this shape, scheme and these options, whether it was cached)."""
+    key = (N, R, scheme, tuple(sorted(options.items())))
     if key in _NLPS:
         return _NLPS[key], True
-    _NLPS[key] = build_nlp(N, R, options)
+    _NLPS[key] = build_nlp(N, R, options, scheme)
     return _NLPS[key], False
 
 
@@ -78,16 +93,21 @@ def clear_compiled_graphs():
 
 
 def nlp_data(rows: Rows) -> dict:
-    """Parameters, bounds of x = [y; a] and of g = [equalities; rows] for one problem."""
-    K, R = rows.shape
-    N = K + 1
+    """Parameters, bounds of x = [y; a] and of g = [equalities; rows] for one problem (the rows'
+    blocks must be those of socp.row_blocks for their scheme, as Rows.from_problem makes them)."""
+    M, R = rows.shape
+    N = rows.N
+    K = N - 1
+    seg, pt = row_blocks(N, rows.scheme)
+    if not (np.array_equal(rows.seg, seg) and np.array_equal(rows.pt, pt)):
+        raise ValueError(f"the row blocks are not those of the {rows.scheme} scheme the NLP graph is built for")
     p = np.concatenate([m.ravel(order="F") for m in (rows.alpha, rows.beta, rows.gamma, rows.delta)]
                        + [np.diff(rows.s)])
     ubx = np.concatenate([rows.sd_max, np.full(K, np.inf)])
     ubx[0] = ubx[N - 1] = 0.0
     lbx = np.concatenate([np.zeros(N), np.full(K, -np.inf)])
-    lbg = np.concatenate([np.zeros(K), np.full(K * R, -np.inf)])
-    return {"p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": np.zeros(K + K * R)}
+    lbg = np.concatenate([np.zeros(K), np.full(M * R, -np.inf)])
+    return {"p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": np.zeros(K + M * R)}
 
 
 @dataclass
@@ -125,7 +145,7 @@ class Casadi(Solver):
             rows = Rows.from_problem(problem)
         except ProblemError as exc:
             return failed(self.name, problem, "failed", str(exc))
-        solver, cached = nlp_solver(problem.N, rows.shape[1], _ipopt_options(st))
+        solver, cached = nlp_solver(problem.N, rows.shape[1], _ipopt_options(st), rows.scheme)
         y0 = warm.sd if (warm is not None and warm.ok) else self.cold_start(problem)
         t_built = time.perf_counter()
         ipopt_status, y, iters = self.run_ipopt(solver, rows, y0)

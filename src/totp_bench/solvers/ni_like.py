@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..problem.bounds import accel_bounds_arrays
+from ..problem.bounds import segment_bounds
 from ._phase import backward_envelope, forward_under, max_x_reaching
 from .base import Capabilities, Settings, Solution, Solver, failed, register
 
@@ -80,7 +80,6 @@ def level_floor(v, delta):
 @njit(cache=True)
 def nigm_kernel(s, mvc, delta, levels, args):
     """Returns (levels of the profile, backward levels, k_fail, kind)."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln = args
     N = s.size
     B = np.zeros(N, np.int64)
     for k in range(N - 2, -1, -1):
@@ -95,7 +94,7 @@ def nigm_kernel(s, mvc, delta, levels, args):
         i = min(top, level_floor(math.sqrt(x), delta))
         while i >= 0:  # followable: a level <= B[k+1] inside the action range of (k, i)
             sd = i * delta
-            lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+            lo, hi = segment_bounds(k, sd, dk, args)
             if lo <= hi:
                 smin = math.sqrt(max(0.0, sd * sd + 2.0 * dk * lo))
                 smax2 = sd * sd + 2.0 * dk * hi
@@ -111,7 +110,7 @@ def nigm_kernel(s, mvc, delta, levels, args):
     for k in range(N - 1):
         dk = s[k + 1] - s[k]
         sd = L[k] * delta
-        lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+        lo, hi = segment_bounds(k, sd, dk, args)
         if lo > hi:
             return L, B, k, 2
         smax2 = sd * sd + 2.0 * dk * hi

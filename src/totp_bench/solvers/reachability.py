@@ -31,7 +31,16 @@ u_hi falls steeply because a joint's inertia term m_j is nearly zero), the greed
 still feasible but only near-optimal: it is returned with status "feasible" (setting
 greedy_failure = "failed" makes it a failure), the s at fault in the reason, and a certified
 lower bound on the optimum from a pointwise upper bound on every feasible profile
-(upper_profile), so the gap T / T_lower_bound - 1 is known."""
+(upper_profile), so the gap T / T_lower_bound - 1 is known.
+
+Interpolation scheme (problem.py): a segment's rows hold at both of its ends, so the stage
+conditions couple (y_k, y_{k+1}) through the far-end rows and are no longer quadratics in y_k
+alone. There the controllable sets are computed on the segment intervals of bounds.segment_bounds
+(the exact rows of both ends, the far-end set found by bisection): hi_k is the largest x_k whose
+maximum deceleration lands in K_{k+1} (bisection, as _phase.max_x_reaching), lo_k the smallest
+x_k whose maximum acceleration reaches lo_{k+1}; the greedy pass is the same. Both passes assume
+interval-shaped sets, and the greedy-optimality condition is not checked there: the status is
+"feasible", never "optimal" (every step of the profile is verified against both ends' rows)."""
 
 import math
 import time
@@ -42,7 +51,8 @@ from numba import njit
 
 from ..errors import ProblemError
 from ..problem.profile import execution_time
-from ..problem.bounds import accel_bounds_arrays
+from ..problem.bounds import accel_bounds_arrays, segment_bounds
+from ._phase import BISECT, max_x_reaching
 from .base import Capabilities, Settings, Solution, Solver, failed, register
 
 ALPHA_TOL = 1e-12    # |alpha| of a row (rows are O(1)) below this: the row does not bound u
@@ -314,7 +324,7 @@ def greedy_forward(s, klo, khi, up, nup, lo, nlo, st, nst, tol, kargs):
     is not an interval there) or KERNEL (rows and kernel disagree) stop the pass; unproven[k] marks
     the uncapped steps whose optimality condition fails (the pass goes on: the profile stays
     feasible, only its optimality is no longer proven)."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln = kargs
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = kargs
     N = s.size
     y = np.zeros(N)
     capped = np.zeros(N - 1, np.bool_)
@@ -372,6 +382,81 @@ def upper_profile(s, klo, khi, up, nup):
     return U
 
 
+# --- the interpolation scheme: sets on the segment intervals ----------------------------------
+@njit(cache=True)
+def _min_x_reaching(k, dk, target, xmax, args):
+    """Smallest x in [0, xmax] whose maximum acceleration reaches `target` at k+1:
+    x + 2 dk u_hi >= target with a non-empty segment interval (bisection); -1 if none."""
+    lo, hi = segment_bounds(k, 0.0, dk, args)
+    if lo <= hi and 2.0 * dk * hi >= target:
+        return 0.0
+    lo, hi = segment_bounds(k, math.sqrt(xmax), dk, args)
+    if not (lo <= hi and xmax + 2.0 * dk * hi >= target):
+        return -1.0
+    a = 0.0
+    b = xmax
+    for _ in range(BISECT):
+        mid = 0.5 * (a + b)
+        lo, hi = segment_bounds(k, math.sqrt(mid), dk, args)
+        if lo <= hi and mid + 2.0 * dk * hi >= target:
+            b = mid
+        else:
+            a = mid
+    return b
+
+
+@njit(cache=True)
+def controllable_sets_segments(s, mvc, args):
+    """K_k = [lo_k, hi_k] (in sd) on the segment intervals (interpolation scheme), backwards
+    from K_{N-1} = {0}. Returns (lo, hi, k_fail, code) like controllable_sets."""
+    N = s.size
+    klo = np.zeros(N)
+    khi = np.zeros(N)
+    for k in range(N - 2, -1, -1):
+        if mvc[k] < 0.0:
+            return klo, khi, k, EMPTY
+        dk = s[k + 1] - s[k]
+        xm = mvc[k] * mvc[k]
+        top = max_x_reaching(k, dk, khi[k + 1] ** 2, xm, args)
+        if top < 0.0:
+            return klo, khi, k, EMPTY
+        bot = _min_x_reaching(k, dk, klo[k + 1] ** 2, top, args)
+        if bot < 0.0:
+            return klo, khi, k, EMPTY
+        klo[k] = math.sqrt(bot)
+        khi[k] = math.sqrt(top)
+    return klo, khi, -1, OK
+
+
+@njit(cache=True)
+def greedy_segments(s, klo, khi, args):
+    """Greedy pass on the segment intervals: x_{k+1} = min(hi_{k+1}^2, x_k + 2 Delta_k u_hi);
+    each step checked against both ends' rows. Returns (sd, k_fail, code)."""
+    N = s.size
+    y = np.zeros(N)
+    if klo[0] > 0.0:
+        return y, 0, START
+    for k in range(N - 1):
+        dk = s[k + 1] - s[k]
+        lo, hi = segment_bounds(k, y[k], dk, args)
+        if lo > hi:
+            return y, k, KERNEL
+        x1 = min(khi[k + 1] ** 2, y[k] * y[k] + 2.0 * dk * hi)
+        u = (x1 - y[k] * y[k]) / (2.0 * dk)
+        slack = KERNEL_RTOL * (1.0 + abs(lo) + abs(hi))
+        if u < lo - slack:
+            return y, k, OUTSIDE
+        if x1 < klo[k + 1] ** 2 * (1.0 - KERNEL_RTOL) - 1e-300:
+            return y, k, OUTSIDE
+        m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+        flo, fhi = accel_bounds_arrays(k + 1, math.sqrt(max(x1, 0.0)), m, cL, f, g, qp, qL, vmax, amax, lw, lT, ln)
+        fslack = KERNEL_RTOL * (1.0 + abs(flo) + abs(fhi))
+        if flo == math.inf or not (flo - fslack <= u <= fhi + fslack):
+            return y, k, KERNEL
+        y[k + 1] = math.sqrt(max(x1, 0.0))
+    return y, -1, OK
+
+
 # --- the solver --------------------------------------------------------------------------
 _REASONS = {
     START: ("infeasible", "the path cannot start from rest (0 is not in the controllable set K_0)"),
@@ -405,6 +490,8 @@ class Reachability(Solver):
         if not np.all(np.isfinite(ybar)):
             k = int(np.nonzero(~np.isfinite(ybar))[0][0])
             return failed(self.name, problem, "failed", f"the path does not move at s = {problem.s[k]:.6f} (q' = 0): no finite speed limit")
+        if problem.interpolation:
+            return self._solve_segments(problem, t0)
         try:
             tables = split_rows(*problem.rows()[:4])
         except ProblemError as exc:
@@ -429,6 +516,28 @@ class Reachability(Solver):
         if not unproven.any():
             return Solution(self.name, problem.s.copy(), sd, "optimal", exact=True, extras=extras, **times)
         return self._unproven(problem, sd, klo, khi, tables, extras, times)
+
+    def _solve_segments(self, problem, t0) -> Solution:
+        """The interpolation scheme (module docstring): sets and greedy pass on segment intervals."""
+        args = problem.kernel_args
+        mvc = problem.compute_mvc()
+        t1 = time.perf_counter()
+        klo, khi, kb, code = controllable_sets_segments(problem.s, mvc, args)
+        if kb >= 0:
+            return self._backward_failure(problem, kb, code, t1 - t0, time.perf_counter() - t1)
+        sd, kf, code = greedy_segments(problem.s, klo, khi, args)
+        times = dict(build_time=t1 - t0, solve_time=time.perf_counter() - t1)
+        if kf >= 0:
+            status, why = _REASONS[code]
+            return failed(self.name, problem, status, f"{why} at s = {problem.s[kf]:.6f}", **times)
+        stall = np.nonzero((sd[:-1] == 0.0) & (sd[1:] == 0.0))[0]
+        if stall.size:
+            k = int(stall[0])
+            return failed(self.name, problem, "infeasible", "the path cannot be traversed: the controllable sets "
+                          f"are {{0}} on [s = {problem.s[k]:.6f}, {problem.s[k + 1]:.6f}]", **times)
+        extras = {"controllable_sets": np.stack([klo**2, khi**2], 1)}
+        return Solution(self.name, problem.s.copy(), sd, "feasible", exact=True, extras=extras,
+                        reason="interpolation scheme: greedy optimality not checked", **times)
 
     def _backward_failure(self, problem, k, code, build_time, solve_time) -> Solution:
         at = f"at s = {problem.s[k]:.6f}"

@@ -5,7 +5,9 @@ Start from the feasible `socp` solution (x^0). Iteration i solves the SOCP with 
 row's sqrt(x_k) replaced by its tangent at the last iterate,
     sqrt(x_k) <= sqrt(x*_k)/2 + x_k / (2 sqrt(x*_k)),   x*_k = max(x^{i-1}_k, floor),
 a global upper bound (sqrt is concave), so every iterate holds the exact rows and the previous
-iterate is feasible for the next subproblem: T never increases. It stops at a stationary point of
+iterate is feasible for the next subproblem: T never increases. Under the interpolation scheme
+(socp.py) every row block gets the tangent at the last iterate's state of its own point: x*_k for
+the near rows of segment k, x*_{k+1} for its far-end rows. It stops at a stationary point of
 the exact problem (a local optimum) when the relative improvement falls below `rel_tol`.
 
 Only the tangent coefficients change between iterations: they are the Parameters of the one
@@ -103,7 +105,7 @@ class SCP(Solver):
         floor = st.tangent_floor * float(np.max(rows.sd_max)) ** 2
         opts = clarabel_options(st)
         for i in range(1, int(st.max_iter) + 1):
-            res = model.solve(*tangent_bound(run.current.sd**2, floor), opts)
+            res = model.solve(*tangent_bound(run.current.sd**2, floor, rows.pt), opts)
             run.statuses.append(res.status)
             nxt, why = self.accept(rows, res)
             if nxt is None:

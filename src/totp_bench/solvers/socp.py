@@ -1,5 +1,5 @@
 """Verscheure's SOCP (Verscheure et al. 2009, IEEE TAC 54(10); methods.md section 4) on the shared
-collocation rows, in cvxpy, solved by Clarabel.
+canonical rows, in cvxpy, solved by Clarabel.
 
 Variables b_k = x_k = sd_k^2 (N of them) and c_k <= sqrt(b_k) (Verscheure's c_k^2 <= b_k cones);
 a_k = u_k = (b_{k+1} - b_k) / (2 Delta_k) is the collocation equality (17) substituted, which keeps
@@ -14,12 +14,21 @@ replaced by an upper bound t0_k + t1_k b_k, a conservative inner approximation:
     sqrt(x) <= sqrt(x*)/2 + x / (2 sqrt(x*)), x* = mvc_k^2. On every feasible state
     (x <= mvc_k^2) it is at most mvc_k <= sd_vel_k, so it dominates the velocity bound;
   - "velocity-limit": sqrt(x) <= sd_vel_k (the lowest torque over the reachable speed range).
-At k = 0 the term is exact (b_0 = 0 is fixed, so t0 = t1 = 0).
+At k = 0 the term is exact (b_0 = 0 is fixed, so t0 = t1 = 0), and so at k = N-1 (interpolation).
 
-Compilation: the row coefficients are constants of the compiled problem and only the tangent
-coefficients (t0, t1) are cvxpy Parameters. Making the (N-1) x R row coefficients Parameters as
-well costs 7 s of DPP canonicalisation at N = 527 (measured; about 0.1 s as constants), so the
-compiled problem is cached per problem (a fingerprint of s, the rows and the speed limits):
+Interpolation scheme (problem.py): the rows of point k+1, with the coefficients of the piece behind
+it (problem.rows(side="behind")), are imposed as well at the far end of segment k, in the same
+variables: alpha u_k + beta b_{k+1} + gamma sqrt(b_{k+1}) + delta <= 0, k = 0..N-2. Each block of
+rows (`Rows`) names the segment whose u it uses (`seg`) and the point whose state it uses (`pt`):
+collocation has the N-1 blocks seg = pt = k, interpolation adds the N-1 blocks seg = k, pt = k+1.
+Convexity and the gamma > 0 approximation are those of the near rows, with the bound taken at the
+state of the block's point, so the program stays an SOCP (exact without gamma > 0 rows).
+
+Compilation: the row coefficients are constants of the compiled problem (sparse matrices acting on
+b and c, the selections by seg and pt folded in) and only the tangent coefficients (t0, t1, one
+pair per row block) are cvxpy Parameters. Making the row coefficients Parameters as well costs 7 s
+of DPP canonicalisation at N = 527 (measured; about 0.1 s as constants), so the compiled problem
+is cached per problem (a fingerprint of s, the scheme, the blocks, the rows and the speed limits):
 repeated solves and every SCP iteration (solvers/scp.py) only update (t0, t1).
 
 The returned profile is recomputed from b (T from sqrt(max(b, 0))), and checked against the exact
@@ -48,54 +57,106 @@ _CACHE_SIZE = 8
 
 
 # --- the shared rows and the feasibility check ------------------------------------------
+def row_blocks(N: int, scheme: str):
+    """(seg, pt) of the row blocks of N points under a scheme (Rows): collocation seg = pt =
+    0..N-2; interpolation those, then seg = 0..N-2 with pt = 1..N-1 (the far ends)."""
+    near = np.arange(N - 1)
+    if scheme == "collocation":
+        return near, near.copy()
+    if scheme == "interpolation":
+        return np.concatenate([near, near]), np.concatenate([near, near + 1])
+    raise ProblemError(f"unknown scheme {scheme!r}")
+
+
 @dataclass
 class Rows:
-    """The canonical rows at the points where they are imposed (k = 0..N-2), without the speed
-    rows, which are the bound sd_k <= sd_max_k instead (the same set, one row per point)."""
+    """The canonical rows where they are imposed, without the speed rows, which are the bound
+    sd_k <= sd_max_k instead (the same set, one row per point). Block i (row i of the (M, R)
+    arrays) uses the acceleration of segment seg[i] and the state b, sqrt(b) of point pt[i]:
+    collocation M = N-1 blocks, seg = pt = 0..N-2 (the 'ahead' rows of points 0..N-2);
+    interpolation M = 2(N-1), those followed by seg = 0..N-2, pt = 1..N-1 (the 'behind' rows of
+    points 1..N-1, the far ends)."""
     s: np.ndarray
-    alpha: np.ndarray        # (N-1, R)
+    alpha: np.ndarray        # (M, R)
     beta: np.ndarray
     gamma: np.ndarray
     delta: np.ndarray
     sd_max: np.ndarray       # (N,) velocity-limit sd (eq. 11)
     labels: list
+    seg: np.ndarray = None   # (M,) segment of each block's u; default 0..M-1
+    pt: np.ndarray = None    # (M,) point of each block's state; default 0..M-1
+    scheme: str = "collocation"
+
+    def __post_init__(self):
+        M = self.alpha.shape[0]
+        self.seg = np.arange(M) if self.seg is None else np.asarray(self.seg, np.int64)
+        self.pt = np.arange(M) if self.pt is None else np.asarray(self.pt, np.int64)
 
     @classmethod
     def from_problem(cls, problem) -> "Rows":
         A, B, G, D, labels = problem.rows(include_velocity=False)
-        return cls(problem.s.copy(), A[:-1], B[:-1], G[:-1], D[:-1], problem.sd_velocity_limit, labels)
+        seg, pt = row_blocks(problem.N, problem.scheme)
+        if not problem.interpolation:
+            return cls(problem.s.copy(), A[:-1], B[:-1], G[:-1], D[:-1], problem.sd_velocity_limit, labels,
+                       seg, pt, problem.scheme)
+        Ab, Bb, Gb, Db, labels_b = problem.rows(include_velocity=False, side="behind")
+        if labels_b != labels:
+            raise ProblemError("the rows of the two sides of the points differ in their labels")
+        cat = lambda X, Y: np.concatenate([X[:-1], Y[1:]])  # noqa: E731
+        return cls(problem.s.copy(), cat(A, Ab), cat(B, Bb), cat(G, Gb), cat(D, Db), problem.sd_velocity_limit,
+                   labels, seg, pt, problem.scheme)
 
     @property
     def shape(self):
+        """(M, R): row blocks, rows per block."""
         return self.alpha.shape
+
+    @property
+    def N(self) -> int:
+        return int(self.s.size)
+
+    @property
+    def fixed(self) -> np.ndarray:
+        """Blocks whose point has b fixed at 0 (pt = 0 or N-1): their gamma term vanishes."""
+        return (self.pt == 0) | (self.pt == self.N - 1)
 
     @property
     def approximated(self) -> np.ndarray:
         """Mask of the nonconvex entries (gamma > 0) that an upper bound of sqrt(x) replaces;
-        k = 0 is excluded: there b_0 = 0 and the term vanishes exactly."""
-        mask = self.gamma > 0.0
-        mask[0] = False
-        return mask
+        blocks at pt = 0 or N-1 are excluded: there b = 0 and the term vanishes exactly."""
+        return (self.gamma > 0.0) & ~self.fixed[:, None]
 
     def fingerprint(self) -> str:
         h = hashlib.blake2b(digest_size=16)
+        h.update(self.scheme.encode())
+        for arr in (self.seg, self.pt):
+            h.update(np.ascontiguousarray(arr, dtype=np.int64).tobytes())
         for arr in (self.s, self.alpha, self.beta, self.gamma, self.delta, self.sd_max):
             h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
         return h.hexdigest()
 
+    def residuals(self, sd) -> np.ndarray:
+        """(M, R) row residuals of the profile sd, u_k recomputed from x = sd^2 by (17)."""
+        sd = np.asarray(sd, float)
+        x = sd * sd
+        u = np.diff(x) / (2.0 * np.diff(self.s))
+        return (self.alpha * u[self.seg, None] + self.beta * x[self.pt, None] + self.gamma * sd[self.pt, None]
+                + self.delta)
+
     def violation(self, sd):
         """(largest row residual, its point index, its row label) of the profile sd, with u_k
         recomputed from x = sd^2 by (17); residuals are relative to each row's torque or speed
-        bound."""
-        x = sd * sd
-        u = np.diff(x) / (2.0 * np.diff(self.s))
-        res = self.alpha * u[:, None] + self.beta * x[:-1, None] + self.gamma * sd[:-1, None] + self.delta
-        k, j = np.unravel_index(int(np.argmax(res)), res.shape)
+        bound. A far-end row (interpolation) is labelled '<row> (far end of segment k)'."""
+        res = self.residuals(sd)
+        i, j = np.unravel_index(int(np.argmax(res)), res.shape)
         speed = sd / self.sd_max - 1.0
         ks = int(np.argmax(speed))
-        if speed[ks] > res[k, j]:
+        if speed[ks] > res[i, j]:
             return float(speed[ks]), ks, "speed"
-        return float(res[k, j]), int(k), self.labels[j]
+        label = self.labels[j]
+        if self.pt[i] != self.seg[i]:
+            label = f"{label} (far end of segment {int(self.seg[i])})"
+        return float(res[i, j]), int(self.pt[i]), label
 
 
 @dataclass
@@ -148,9 +209,15 @@ def locate_infeasibility(problem) -> str | None:
 
 # --- the compiled convex program ----------------------------------------------------------
 def _per_point(C: np.ndarray) -> sp.csr_matrix:
-    """(K, R) coefficients as a sparse (K R, K) matrix: row k R + j holds C[k, j] at column k."""
-    K, R = C.shape
-    return sp.csr_matrix((C.ravel(), (np.arange(K * R), np.repeat(np.arange(K), R))), shape=(K * R, K))
+    """(M, R) coefficients as a sparse (M R, M) matrix: row i R + j holds C[i, j] at column i."""
+    M, R = C.shape
+    return sp.csr_matrix((C.ravel(), (np.arange(M * R), np.repeat(np.arange(M), R))), shape=(M * R, M))
+
+
+def _select(idx: np.ndarray, n: int) -> sp.csr_matrix:
+    """The (len(idx), n) selection matrix: row i picks entry idx[i]."""
+    m = len(idx)
+    return sp.csr_matrix((np.ones(m), (np.arange(m), np.asarray(idx))), shape=(m, n))
 
 
 @dataclass
@@ -161,27 +228,36 @@ class ConvexResult:
 
 
 class ConvexModel:
-    """The SOCP of one problem (module docstring), compiled once; the Parameters t0, t1 (N-1)
-    hold the upper bound sqrt(b_k) <= t0_k + t1_k b_k used in the gamma > 0 entries."""
+    """The SOCP of one problem (module docstring), compiled once; the Parameters t0, t1 (one
+    entry per row block, M) hold the upper bound sqrt(b_pt) <= t0_i + t1_i b_pt used in the
+    gamma > 0 entries of block i (pt = rows.pt[i]). The rows are the constant sparse maps
+    lhs = A_b b + G_c c + G_t (t1 * b[pt] + t0) + delta, with u = D b and the selections by seg
+    and pt folded into A_b and G_c."""
 
     def __init__(self, rows: Rows):
-        K, _ = rows.shape
+        N = rows.N
+        K = N - 1
+        M, _ = rows.shape
         ds2 = 2.0 * np.diff(rows.s)
-        self.b = cp.Variable(K + 1)
-        c = cp.Variable(K + 1)
-        self.t0 = cp.Parameter(K, nonneg=True)
-        self.t1 = cp.Parameter(K, nonneg=True)
+        self.b = cp.Variable(N)
+        c = cp.Variable(N)
+        self.t0 = cp.Parameter(M, nonneg=True)
+        self.t1 = cp.Parameter(M, nonneg=True)
         b = self.b
-        u = cp.multiply(1.0 / ds2, b[1:] - b[:-1])
+        D = sp.csr_matrix((np.concatenate([-1.0 / ds2, 1.0 / ds2]),
+                           (np.tile(np.arange(K), 2), np.concatenate([np.arange(K), np.arange(1, N)]))), shape=(K, N))
+        S_pt = _select(rows.pt, N)
         mask = rows.approximated
         g_exact = np.where(mask, 0.0, np.minimum(rows.gamma, 0.0))
         g_bound = np.where(mask, rows.gamma, 0.0)
-        lhs = (_per_point(rows.alpha) @ u + _per_point(rows.beta) @ b[:-1] + _per_point(g_exact) @ c[:-1]
-               + _per_point(g_bound) @ (cp.multiply(self.t1, b[:-1]) + self.t0) + rows.delta.ravel())
+        A_b = (_per_point(rows.alpha) @ (_select(rows.seg, K) @ D) + _per_point(rows.beta) @ S_pt).tocsr()
+        G_c = (_per_point(g_exact) @ S_pt).tocsr()
+        lhs = (A_b @ b + G_c @ c + _per_point(g_bound) @ (cp.multiply(self.t1, S_pt @ b) + self.t0)
+               + rows.delta.ravel())
         constraints = [b[0] == 0, b[-1] == 0, b <= rows.sd_max**2, c >= 0, cp.sqrt(b) >= c, lhs <= 0]
         self.problem = cp.Problem(cp.Minimize(ds2 @ cp.inv_pos(c[:-1] + c[1:])), constraints)
-        self.t0.value = np.zeros(K)
-        self.t1.value = np.zeros(K)
+        self.t0.value = np.zeros(M)
+        self.t1.value = np.zeros(M)
         self.problem.get_problem_data(cp.CLARABEL, solver_opts={"accept_unknown": True})
 
     def solve(self, t0, t1, clarabel_opts: dict) -> ConvexResult:
@@ -225,12 +301,18 @@ def clear_compiled_models():
     _MODELS.clear()
 
 
-def tangent_bound(x_star, floor: float):
-    """(t0, t1) of the tangent of sqrt at x* (floored): sqrt(x) <= sqrt(x*)/2 + x / (2 sqrt(x*))
-    (methods.md sections 4-5); zero at k = 0, where b_0 = 0 makes the term exact."""
-    r = np.sqrt(np.maximum(np.asarray(x_star, float)[:-1], floor))
+def tangent_bound(x_star, floor: float, pt=None):
+    """(t0, t1) per row block of the tangent of sqrt at the state of the block's point,
+    x*_pt (floored): sqrt(x) <= sqrt(x*)/2 + x / (2 sqrt(x*)) (methods.md sections 4-5); x_star
+    has one entry per point, pt (Rows.pt) the point of each block (default 0..N-2, collocation).
+    Zero where pt = 0 or N-1, where b = 0 makes the term exact."""
+    x_star = np.asarray(x_star, float)
+    N = x_star.size
+    pt = np.arange(N - 1) if pt is None else np.asarray(pt)
+    r = np.sqrt(np.maximum(x_star[pt], floor))
     t0, t1 = 0.5 * r, 0.5 / r
-    t0[0] = t1[0] = 0.0
+    fixed = (pt == 0) | (pt == N - 1)
+    t0[fixed] = t1[fixed] = 0.0
     return t0, t1
 
 
@@ -281,13 +363,13 @@ class SOCP(Solver):
         return sol
 
     def upper_bound(self, problem, rows: Rows):
-        """(t0, t1) of the chosen conservative bound sqrt(b_k) <= t0_k + t1_k b_k."""
+        """(t0, t1) per row block of the chosen conservative bound sqrt(b_pt) <= t0 + t1 b_pt."""
         if self.settings.approximation == "velocity-limit":
-            t0 = rows.sd_max[:-1].copy()
-            t0[0] = 0.0
+            t0 = rows.sd_max[rows.pt].copy()
+            t0[rows.fixed] = 0.0
             return t0, np.zeros_like(t0)
         floor = self.settings.tangent_floor * float(np.max(rows.sd_max)) ** 2
-        return tangent_bound(np.maximum(problem.mvc, 0.0) ** 2, floor)
+        return tangent_bound(np.maximum(problem.mvc, 0.0) ** 2, floor, rows.pt)
 
 
 def profile_solution(name, problem, rows, res: ConvexResult, feas_tol, exact, build_time, extras) -> Solution:

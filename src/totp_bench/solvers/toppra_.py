@@ -1,5 +1,5 @@
 """TOPP-RA through the `toppra` package (Pham & Pham, IEEE T-RO 34(3), 2018; methods.md section 3)
-on the problem's own gridpoints with collocation (constraints at (s_k, sd_k, u_k), eq. 17).
+on the problem's own gridpoints, under the problem's constraint scheme (problem.scheme).
 
 toppra receives the problem's coefficients, not a second model of the dynamics: a path object that
 returns the problem's q, q', q'' at its gridpoints (for toppra's JointVelocityConstraint, eq. 11)
@@ -20,14 +20,27 @@ over the whole speed range). Each further pass (setting `passes`) moves the tang
 previous toppra profile, x* = max(x_k, floor): the tangent is exact there, so the previous profile
 stays admissible and T does not grow (the convex-concave step of methods.md section 5, with toppra
 as the convex solver). No viscous term is ever put into an inverse-dynamics callback (toppra would
-multiply it by sd^2, not sd)"""
+multiply it by sd^2, not sd).
+
+Schemes. Collocation: the rows of point i in (u_i, x_i). Interpolation: stage i also carries the
+rows of point i+1 in (u_i, x_i) via x_{i+1} = x_i + 2 Delta_i u_i (a' = a_{i+1} + 2 Delta_i b_{i+1},
+b' = b_{i+1}, c' = c_{i+1}), with the coefficients of the piece behind i+1 (rows(side="behind")).
+When these equal the ahead rows at every point (no junction on the grid), toppra's own
+DiscretizationType.Interpolation is used (canlinear_colloc_to_interpolate); otherwise the far rows
+are built here from the behind rows and stacked with the near rows as one Collocation-type
+constraint (`stacked_rows`; toppra's own would use the ahead q'' at a junction). The affine
+approximation is applied to the far rows at the far point's state x_{i+1} before the transformation
+(chord with X_{i+1}, valid by x_{i+1} <= X_{i+1} at stage i+1; re-tangent passes at x*_{i+1}), so
+every accepted profile holds the true rows at both ends. The x-bound and JointVelocityConstraint
+are per gridpoint, as under collocation."""
 
 import time
 from dataclasses import dataclass
 
 import numpy as np
 import toppra
-from toppra.constraint import DiscretizationType, JointVelocityConstraint, LinearConstraint
+from toppra.constraint import (DiscretizationType, JointVelocityConstraint, LinearConstraint,
+                               canlinear_colloc_to_interpolate)
 from toppra.interpolator import AbstractGeometricPath
 
 from ..errors import ProblemError
@@ -68,11 +81,14 @@ class GridPath(AbstractGeometricPath):
 
 class RowConstraint(LinearConstraint):
     """Rows a u + b x + c <= 0 per gridpoint (toppra's form with F = I, g = 0, identical at every
-    point) and an optional bound on x per gridpoint."""
+    point) and an optional bound on x per gridpoint. interpolate=True: toppra's own interpolation
+    discretisation of these rows (canlinear_colloc_to_interpolate: the rows of gridpoint i+1 are
+    added to stage i in (u_i, x_i))."""
 
-    def __init__(self, a, b, c, xbound=None):
+    def __init__(self, a, b, c, xbound=None, interpolate=False):
         super().__init__()
-        self.set_discretization_type(DiscretizationType.Collocation)
+        self.set_discretization_type(DiscretizationType.Interpolation if interpolate
+                                     else DiscretizationType.Collocation)
         self.a, self.b, self.c, self.xbound = a, b, c, xbound
         self.identical = True
         self.dof = a.shape[1]
@@ -80,7 +96,45 @@ class RowConstraint(LinearConstraint):
 
     def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
         R = self.a.shape[1]
-        return self.a, self.b, self.c, np.eye(R), np.zeros(R), None, self.xbound
+        a, b, c, F, g = self.a, self.b, self.c, np.eye(R), np.zeros(R)
+        if self.discretization_type == DiscretizationType.Interpolation:
+            a, b, c, F, g, _, _ = canlinear_colloc_to_interpolate(a, b, c, F, g, None, None, gridpoints,
+                                                                  identical=True)
+        return a, b, c, F, g, None, self.xbound
+
+
+def far_rows(a, b, c, s):
+    """The rows of gridpoint i+1, (a, b, c) per point, written in stage i's (u_i, x_i) through
+    x_{i+1} = x_i + 2 Delta_i u_i (toppra's transformation); the last row is left as given."""
+    d = np.diff(s)[:, None]
+    af, bf, cf = a.copy(), b.copy(), c.copy()
+    af[:-1] = a[1:] + 2.0 * d * b[1:]
+    bf[:-1], cf[:-1] = b[1:], c[1:]
+    return af, bf, cf
+
+
+def stacked_rows(near, behind, s):
+    """(a, b, c) of the interpolation scheme as one collocation-type constraint: stage i's near
+    rows (point i, ahead) next to the far rows (point i+1, behind) in (u_i, x_i)."""
+    far = far_rows(*behind, s)
+    out = []
+    for n, f in zip(near, far):
+        f = f.copy()
+        f[-1] = n[-1]   # the last gridpoint: its near rows, as toppra (stage N has no u)
+        out.append(np.concatenate([n, f], axis=1))
+    return tuple(out)
+
+
+def scheme_rows(problem, rows, behind, approximation, x_star=None):
+    """(a, b, c, xbound, interpolate) for RowConstraint under the problem's scheme (module
+    docstring); behind = problem.rows(side="behind") or None under collocation."""
+    a, b, c, xbound = affine_rows(rows, problem, approximation, x_star)
+    if behind is None:
+        return a, b, c, xbound, False
+    ab, bb, cb, _ = affine_rows(behind, problem, approximation, x_star)
+    if np.array_equal(ab, a) and np.array_equal(bb, b) and np.array_equal(cb, c):
+        return a, b, c, xbound, True   # no junction: toppra's own interpolation
+    return (*stacked_rows((a, b, c), (ab, bb, cb), problem.s), xbound, False)
 
 
 def affine_rows(rows, problem, approximation, x_star=None):
@@ -118,6 +172,15 @@ def describe_approximation(rows, approximation, passes):
             f"profile; rows {', '.join(names)}")
 
 
+def discretization_used(problem, params):
+    """extras['toppra_discretization']: which of toppra's discretisations carries the rows."""
+    if not problem.interpolation:
+        return "collocation"
+    if params[4]:
+        return "interpolation (toppra's own)"
+    return "interpolation (far rows from the behind coefficients, stacked as a collocation-type constraint)"
+
+
 def _controllable_failure(problem, K):
     """Reason for toppra's None: the first stage (from the end) whose controllable set is empty."""
     bad = np.nonzero(np.isnan(K).any(axis=1))[0]
@@ -126,10 +189,10 @@ def _controllable_failure(problem, K):
     return f"the path cannot start from rest: K_0 = [{K[0, 0]:.3g}, {K[0, 1]:.3g}] at s = {problem.s[0]:.6f}"
 
 
-def run_toppra(problem, a, b, c, xbound, solver_wrapper):
+def run_toppra(problem, a, b, c, xbound, interpolate, solver_wrapper):
     """One toppra solve on the rows: (sd or None, K, return code, build time, solve time)."""
     t0 = time.perf_counter()
-    constraints = [RowConstraint(a, b, c, xbound), JointVelocityConstraint(problem.vmax)]
+    constraints = [RowConstraint(a, b, c, xbound, interpolate), JointVelocityConstraint(problem.vmax)]
     instance = toppra.algorithm.TOPPRA(constraints, GridPath(problem), gridpoints=problem.s,
                                        solver_wrapper=solver_wrapper)
     t1 = time.perf_counter()
@@ -148,7 +211,8 @@ class ToppraSettings(Settings):
 @register
 class Toppra(Solver):
     name = "toppra"
-    summary = "TOPP-RA (toppra package) on the same gridpoints, collocation; affine inner approximation of sd-linear rows"
+    summary = ("TOPP-RA (toppra package) on the same gridpoints, collocation or interpolation; affine inner "
+               "approximation of sd-linear rows")
     capabilities = Capabilities(viscous_friction=False, speed_dependent_torque=False)
     Settings = ToppraSettings
 
@@ -164,32 +228,35 @@ class Toppra(Solver):
             return failed(self.name, problem, "failed", f"the path does not move at s = {problem.s[k]:.6f} (q' = 0): no finite speed limit")
         try:
             rows = problem.rows(include_velocity=False)
+            behind = problem.rows(include_velocity=False, side="behind") if problem.interpolation else None
             note = describe_approximation(rows, st.approximation, st.passes)
-            first = affine_rows(rows, problem, st.approximation)
+            first = scheme_rows(problem, rows, behind, st.approximation)
         except ProblemError as exc:
             return failed(self.name, problem, "failed", str(exc))
         prep = time.perf_counter() - t0
         sd, K, code, tb, ts = run_toppra(problem, *first, st.solver_wrapper)
         exact = note is None
-        extras = {"toppra_return_code": code, "controllable_sets": K}
+        extras = {"toppra_return_code": code, "controllable_sets": K, "scheme": problem.scheme,
+                  "toppra_discretization": discretization_used(problem, first)}
         times = dict(build_time=prep + tb, solve_time=ts)
         failure = self._failure(problem, sd, K, exact)
         if failure is not None:
             return failed(self.name, problem, *failure, exact=exact, extras=extras, **times)
         if exact:
             return Solution(self.name, problem.s.copy(), np.asarray(sd, float), "optimal", extras=extras, **times)
-        sd = self._retangent(problem, rows, np.asarray(sd, float), extras, times)
+        sd = self._retangent(problem, rows, behind, np.asarray(sd, float), extras, times)
         extras["approximation"] = note
         return Solution(self.name, problem.s.copy(), sd, "feasible", reason=note, exact=False, extras=extras, **times)
 
-    def _retangent(self, problem, rows, sd, extras, times):
+    def _retangent(self, problem, rows, behind, sd, extras, times):
         """Passes 2.. (module docstring): tangents at the previous profile; a pass is kept only if
         toppra succeeds and T does not grow. Updates extras (T_per_pass, K, code) and times."""
         history = [execution_time(problem.s, sd)]
         for _ in range(self.settings.passes - 1):
             t0 = time.perf_counter()
             x_star = np.maximum(sd**2, TANGENT_FLOOR * np.max(sd) ** 2)
-            rows_p = affine_rows(rows, problem, self.settings.approximation, x_star)
+            # x_star per point: the near rows of stage i take x*_i, the far rows x*_{i+1}
+            rows_p = scheme_rows(problem, rows, behind, self.settings.approximation, x_star)
             times["build_time"] += time.perf_counter() - t0
             nxt, K, code, tb, ts = run_toppra(problem, *rows_p, self.settings.solver_wrapper)
             times["build_time"] += tb
