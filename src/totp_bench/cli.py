@@ -46,6 +46,37 @@ def add_scenario_args(p):
     p.add_argument("--levels", type=int, default=None, help="M, sd levels of the phase-plane grid")
 
 
+def add_executability_args(p, sweep=False):
+    p.add_argument("--scheme", default="collocation",
+                   help=("constraint scheme(s), comma-separated: " if sweep else "constraint scheme: ")
+                   + "collocation (the paper's: limits at each segment's start) or interpolation "
+                   "(at both ends of every segment)")
+    p.add_argument("--certify", type=float, default=None, metavar="TOL",
+                   help="certified refinement: split violating segments until the check at --rate "
+                        "finds no violation above TOL percent of any limit")
+    p.add_argument("--rate", type=float, default=1000.0, help="controller rate of the check [Hz] (default 1000)")
+    p.add_argument("--max-rounds", type=int, default=10, help="with --certify: solves at most (default 10)")
+
+
+def executability_from_args(args):
+    """(schemes, certify, rate, max_rounds) validated."""
+    import math
+    from .problem.problem import SCHEMES
+    schemes = _csv_list(args.scheme)
+    if not schemes:
+        raise TotpError("--scheme: give collocation or interpolation")
+    for sc in schemes:
+        if sc not in SCHEMES:
+            raise TotpError(f"--scheme {sc!r}: use one of {', '.join(SCHEMES)}")
+    if args.certify is not None and not (math.isfinite(args.certify) and args.certify > 0):
+        raise TotpError(f"--certify {args.certify}: the tolerance must be a positive percentage")
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise TotpError(f"--rate {args.rate}: must be a positive rate in Hz")
+    if args.max_rounds < 1:
+        raise TotpError(f"--max-rounds {args.max_rounds}: must be at least 1")
+    return schemes, args.certify, float(args.rate), int(args.max_rounds)
+
+
 def scenario_from_args(args):
     from .problem.scenario import Scenario
     points, selective = args.points, args.selective
@@ -57,7 +88,8 @@ def scenario_from_args(args):
         selective = selective or args.points is None
     disc = "uniform" if (points is not None and not selective) else "selective"
     return Scenario(robot=args.robot, path=args.path, torque=args.torque, friction=args.friction,
-                    discretisation=disc, points=points, unscaled=args.unscaled)
+                    discretisation=disc, points=points, unscaled=args.unscaled,
+                    scheme=getattr(args, "scheme", "collocation"))
 
 
 def solver_overrides(args, name):
@@ -84,15 +116,23 @@ def cmd_run(args):
     from .problem.scenario import build
     from .reports.run_files import write_run
     from .solvers import make_solver
+    schemes, certify, rate, max_rounds = executability_from_args(args)
+    if len(schemes) != 1:
+        raise TotpError(f"--scheme {args.scheme!r}: run takes one scheme (compare takes a list)")
+    args.scheme = schemes[0]
+    if certify is not None and args.no_check:
+        raise TotpError("--certify needs the check: drop --no-check")
     scenario = scenario_from_args(args)
     solver = make_solver(args.solver, solver_overrides(args, args.solver))
     problem = build(scenario)
-    result = run(problem, solver, check=not args.no_check)
+    result = run(problem, solver, check=not args.no_check, rate=rate, certify=certify, max_rounds=max_rounds,
+                 keep_samples=True)
     out = Path(args.out) if args.out else results_dir() / "runs" / args.solver
     write_run(out, result, scenario=vars(scenario))
     r = result.row
     print(f"{r['solver']} on {r['robot']} / {r['path']}: torque {r['torque']}, friction {r['friction']}, "
-          f"{r['points']} points ({problem.disc.kind})" + (f" x {r['grid_m']} levels" if r["grid_m"] != "" else ""))
+          f"{r['initial_points']} points ({problem.disc.kind})" + (f" x {r['grid_m']} levels" if r["grid_m"] != "" else "")
+          + f", {r['scheme']}")
     print(f"  status              {r['status']}" + (f" ({r['reason']})" if r["reason"] else ""))
     if result.solution.ok:
         print(f"  execution time      {r['execution_time']:.6f} s")
@@ -101,13 +141,24 @@ def cmd_run(args):
     if r["first_success_episode"] != "" or r["converged"] != "":
         conv = f"yes, at episode {r['convergence_episode']}" if r["convergence_episode"] != "" else "no"
         print(f"  first success       episode {r['first_success_episode']}; converged {conv}")
+    cert = result.certification
+    if cert is not None:
+        if result.solution.ok:
+            T0 = cert.execution_time_uncertified
+            print(f"  certification       {'certified' if cert.certified else 'NOT certified'} within {cert.tolerance_pct:g} % "
+                  f"at {cert.rate:g} Hz: {cert.n_rounds} round(s), {r['initial_points']} -> {r['final_points']} points, "
+                  f"T {T0:.6f} -> {r['execution_time']:.6f} s ({100 * (r['execution_time'] / T0 - 1):+.3f} %)")
+        else:
+            print(f"  certification       not certified: {cert.reason}")
     if result.check is not None:
+        hz = f"{result.check.rate:g} Hz"
         print(f"  torque violation    {result.check.max_grid_violation_pct:.3g} % at grid points, "
-              f"{result.check.max_violation_pct:.3g} % anywhere (1 kHz check)")
+              f"{result.check.max_violation_pct:.3g} % anywhere ({hz} check)")
+        print("  " + result.check.verdict(certify))
     if not result.solution.exact:
         print(f"  note                solved a conservative approximation: {result.solution.extras.get('approximation', '')}")
     print(f"  written to          {out}")
-    return 0 if result.solution.ok else 1
+    return 0 if result.solution.ok and result.solution.status != "uncertified" else 1
 
 
 def cmd_solvers(args):
@@ -192,17 +243,20 @@ def cmd_compare(args):
     points_list = [g[0] for g in grids] if grids else _csv_list(args.points, int, "--points")
     levels_list = sorted({g[1] for g in grids}) if grids else _csv_list(args.levels, int, "--levels")
     disc = "selective" if (args.selective or grids or args.points is None) else "uniform"
+    schemes, certify, rate, max_rounds = executability_from_args(args)
     jobs = []
     for name in names:
         grid_solver = REGISTRY[name].capabilities.grid
-        for torque in torques:
-            for friction in frictions:
-                for pts in points_list:
-                    for M in (levels_list if grid_solver else [None]):
-                        for r in range(args.repeat):
-                            jobs.append(Job(name, robot=args.robot, path=args.path, torque=torque, friction=friction,
-                                            discretisation=disc, points=pts, levels=M, seed=r,
-                                            overrides=tuple(sorted(sets.items())), tag="compare"))
+        for scheme in schemes:
+            for torque in torques:
+                for friction in frictions:
+                    for pts in points_list:
+                        for M in (levels_list if grid_solver else [None]):
+                            for r in range(args.repeat):
+                                jobs.append(Job(name, robot=args.robot, path=args.path, torque=torque,
+                                                friction=friction, discretisation=disc, points=pts, levels=M,
+                                                seed=r, overrides=tuple(sorted(sets.items())), tag="compare",
+                                                scheme=scheme, certify=certify, rate=rate, max_rounds=max_rounds))
     out = Path(args.out) if args.out else results_dir() / "compare"
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
                       meta={"command": "compare", "argv": sys.argv[1:]})
@@ -268,6 +322,7 @@ def build_parser():
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a solver setting")
     r.add_argument("--out", default=None, help="output folder (default results/runs/SOLVER)")
     r.add_argument("--no-check", action="store_true", help="skip the independent 1 kHz torque check")
+    add_executability_args(r)
     r.set_defaults(func=cmd_run)
     s = sub.add_parser("solvers", help="list the registered solvers and what each represents exactly")
     s.set_defaults(func=cmd_solvers)
@@ -288,6 +343,7 @@ def build_parser():
     c.add_argument("--levels", default=None, help="comma-separated M for the grid solvers")
     c.add_argument("--grid", default=None, help="comma-separated NxM (selective N)")
     c.add_argument("--set", action="append", metavar="KEY=VALUE")
+    add_executability_args(c, sweep=True)
     add_sweep_args(c, 1)
     c.set_defaults(func=cmd_compare)
     rp = sub.add_parser("reproduce", help="the paper's Tables 1-4 beside its published numbers")

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..problem.discretize import refined
 from ..problem.profile import execution_time
-from .checker import check_profile
+from .checker import check_solution
 
 MAX_SPLIT = 16      # parts a segment is split into in one round, at most
 SAFETY = 0.7        # aim below TOL when choosing the number of parts
@@ -91,8 +91,7 @@ def certify(problem, solve, tol_pct, rate=1000.0, max_rounds=10):
         T = execution_time(sol.s, sol.sd)
         if r == 1:
             cert.execution_time_uncertified = T
-        rep = check_profile(problem.robot, problem.path, sol.s, sol.sd, problem.torque, problem.friction,
-                            rate=rate, scheme=problem.scheme)
+        rep = check_solution(problem, sol, rate=rate)
         entry.update(T=T, max_pct=rep.max_any_pct, worst=rep.worst, check_time=time.perf_counter() - t1)
         cert.rounds.append(entry)
         if rep.max_any_pct <= tol_pct:

@@ -139,9 +139,12 @@ def joint_states(path, s_t, sd_t, sdd_t):
 
 
 def _dynamics(robot, q, qp, qd, qdd, torque, friction):
-    """tau, tau_max, torque and speed violation [%] at the samples."""
-    tq = np.array([robot.inverse_dynamics(q[i], qd[i], qdd[i], friction, direction=qp[i]) for i in range(len(q))])
-    tq = tq.reshape(len(q), robot.nq)
+    """tau, tau_max, torque and speed violation [%] at the samples (rnea per sample, friction at
+    the actual speed for all samples at once: robot.inverse_dynamics, vectorised)."""
+    import pinocchio as pin
+    model, data = robot.model, robot.model.createData()
+    tq = np.array([pin.rnea(model, data, q[i], qd[i], qdd[i]) for i in range(len(q))]).reshape(len(q), robot.nq)
+    tq = tq + robot.friction_torque(qd, friction, direction=qp)
     lim = robot.torque_limits(qd, torque).reshape(len(q), robot.nq)
     with np.errstate(divide="ignore", invalid="ignore"):
         tv = np.where(lim > 0, np.maximum(np.abs(tq) - lim, 0.0) / lim * 100.0,
@@ -150,9 +153,11 @@ def _dynamics(robot, q, qp, qd, qdd, torque, friction):
     return tq, lim, tv, vv
 
 
-def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0) -> Samples:
+def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0, grid_states=None) -> Samples:
     """Both ends of every segment and the time samples at `rate` (t = 0, 1/rate, ... and the
-    final time), each with its exact joint state, torque and limits."""
+    final time), each with its exact joint state, torque and limits. grid_states = (q, q', q'')
+    at s when already known (the problem's discretisation, from the same path): the IK of the
+    grid points is then not repeated, and the time samples' IK starts from the nearest point."""
     s, sd = np.asarray(s, float), np.asarray(sd, float)
     dt = segment_times(s, sd)
     t_grid = np.concatenate([[0.0], np.cumsum(dt)])
@@ -163,7 +168,10 @@ def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0) -> Sampl
     K = s.size - 1
     u = np.diff(sd**2) / (2.0 * np.diff(s))
     # the grid points: one IK each; the far end of segment k uses the left q'' of point k+1
-    qg, qpg, qppg = path.evaluate(s)
+    if grid_states is not None:
+        qg, qpg, qppg = (np.asarray(a, float) for a in grid_states)
+    else:
+        qg, qpg, qppg = path.evaluate(s)
     qpp_left = qppg.copy()
     b = np.asarray(path.breakpoints, float)
     if b.size:
@@ -176,7 +184,7 @@ def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0) -> Sampl
     tau = t_fine - t_grid[seg]
     s_t, sd_t, sdd_t = state_at(s, sd, seg, tau)
     s_t[-1], sd_t[-1] = s[-1], sd[-1]
-    q_t, qp_t, qpp_t = path.evaluate(np.clip(s_t, 0.0, 1.0))
+    q_t, qp_t, qpp_t = path.evaluate(np.clip(s_t, 0.0, 1.0), anchors=(s, qg, qpg, qppg))
     ks = np.arange(K)
     parts = {  # starts, ends, time samples
         "t": (t_grid[:-1], t_grid[1:], t_fine), "seg": (ks, ks, seg),
@@ -217,12 +225,12 @@ def _report(smp: Samples, grid, n, segments, rate, scheme, keep) -> CheckReport:
 
 
 def check_profile(robot, path, s, sd, torque, friction, rate=1000.0, scheme="collocation",
-                  keep_samples=False) -> CheckReport:
+                  keep_samples=False, grid_states=None) -> CheckReport:
     """The check of a grid profile (module docstring); keep_samples keeps the controller-rate
     samples in report.controller (for trajectory_<rate>hz.csv)."""
     if scheme not in ("collocation", "interpolation"):
         raise ProblemError(f"unknown scheme {scheme!r}")
-    smp = evaluate_samples(robot, path, s, sd, torque, friction, rate)
+    smp = evaluate_samples(robot, path, s, sd, torque, friction, rate, grid_states)
     # a time sample on a segment start repeats that grid point: counted once, as the grid point
     T = float(smp.t.max(initial=0.0))
     inner = smp.kind == INNER
@@ -251,3 +259,14 @@ def check_samples(robot, path, t, s, sd, sdd, torque, friction) -> CheckReport:
     rep = _report(smp, np.ones(len(t), bool), n, len(t), rate, "samples", False)
     rep.segment_pct = None
     return rep
+
+
+def check_solution(problem, solution, rate=1000.0, keep_samples=False) -> CheckReport:
+    """check_profile of a solution on its problem: its scheme, and the q, q', q'' the
+    discretisation already evaluated on the same path (the coefficient tables m, c, f, g and the
+    solvers' rows are not used)."""
+    d = problem.disc
+    same = d.s.size == solution.s.size and np.array_equal(d.s, solution.s)
+    return check_profile(problem.robot, problem.path, solution.s, solution.sd, problem.torque, problem.friction,
+                         rate=rate, scheme=problem.scheme, keep_samples=keep_samples,
+                         grid_states=(d.q, d.qp, d.qpp) if same else None)

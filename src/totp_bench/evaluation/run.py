@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import TotpError
 from ..solvers.base import Solution
 from .certify import Certification, certify as certify_loop
-from .checker import CheckReport, check_profile
+from .checker import CheckReport, check_solution
 from .metrics import metrics
 
 UNCERTIFIED = "uncertified"   # status of a run whose certification failed (the profile holds at grid points)
@@ -101,8 +101,7 @@ def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, k
         total = time.perf_counter() - t0
         if sol.ok:
             if keep_samples:  # the controller-rate samples of the final profile
-                rep = check_profile(problem.robot, problem.path, sol.s, sol.sd, problem.torque, problem.friction,
-                                    rate=rate, scheme=problem.scheme, keep_samples=True)
+                rep = check_solution(problem, sol, rate=rate, keep_samples=True)
             # computation time = the whole loop: solve_time sums the solver's time of every round,
             # build_time the rest (rebuilding the problem on new points, the checks)
             sol.solve_time = sum(r["solve_time"] for r in cert.rounds)
@@ -118,6 +117,5 @@ def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, k
     sol = solve_safely(solver, problem)
     rep = None
     if check and sol.ok:
-        rep = check_profile(problem.robot, problem.path, sol.s, sol.sd, problem.torque, problem.friction, rate=rate,
-                            scheme=problem.scheme, keep_samples=keep_samples)
+        rep = check_solution(problem, sol, rate=rate, keep_samples=keep_samples)
     return RunResult(sol, problem, rep, settings, summary_row(problem, solver, sol, rep))

@@ -48,3 +48,16 @@ def trajectory_columns(n: int):
 
 def trajectory_table(tr: Trajectory) -> np.ndarray:
     return np.column_stack([tr.t, tr.s, tr.sd, tr.sdd, tr.q, tr.qd, tr.qdd, tr.tau, tr.tau_max])
+
+
+def controller_name(rate: float) -> str:
+    """File name of the trajectory at the controller rate: trajectory_1000hz.csv at 1 kHz."""
+    return f"trajectory_{rate:g}hz.csv".replace(".0hz", "hz")
+
+
+def controller_table(samples) -> np.ndarray:
+    """The rows of trajectory_<rate>hz.csv from the checker's controller-rate samples (in time
+    order): t, s, sd, sdd, q, qd, qdd, tau, tau_max, the same columns as trajectory.csv."""
+    o = np.argsort(samples.t, kind="stable")
+    return np.column_stack([samples.t[o], samples.s[o], samples.sd[o], samples.sdd[o], samples.q[o],
+                            samples.qd[o], samples.qdd[o], samples.tau[o], samples.tau_max[o]])

@@ -20,6 +20,7 @@ from ..solvers import make_solver, solver_class
 _PROBLEMS: dict = {}   # per-process cache: scenario -> problem (IK is the expensive part)
 _WARM: set = set()     # solvers already run once in this process
 WARM_UP_POINTS = 12
+_LATER_FIELDS = ("scheme", "certify", "rate", "max_rounds")
 
 
 @dataclass(frozen=True)
@@ -35,10 +36,14 @@ class Job:
     seed: int | None = None
     overrides: tuple = ()      # sorted (key, value) pairs of solver settings
     tag: str = ""              # the experiment it belongs to (table1, compare, ...)
+    scheme: str = "collocation"        # constraint scheme
+    certify: float | None = None       # certified refinement tolerance [%] (None: one solve)
+    rate: float = 1000.0               # controller rate of the check [Hz]
+    max_rounds: int = 10               # certified refinement: solves at most
 
     def scenario(self) -> Scenario:
         return Scenario(robot=self.robot, path=self.path, torque=self.torque, friction=self.friction,
-                        discretisation=self.discretisation, points=self.points)
+                        discretisation=self.discretisation, points=self.points, scheme=self.scheme)
 
     def settings_overrides(self) -> dict:
         ov = dict(self.overrides)
@@ -51,7 +56,11 @@ class Job:
 
     def key(self) -> str:
         """Stable identity of the run: resumed sweeps skip keys already in the results."""
-        doc = json.dumps(dataclasses.asdict(self), sort_keys=True, default=str)
+        d = dataclasses.asdict(self)
+        for f in dataclasses.fields(self):  # fields added later count only when set: old keys stay valid
+            if f.name in _LATER_FIELDS and d[f.name] == f.default:
+                del d[f.name]
+        doc = json.dumps(d, sort_keys=True, default=str)
         return hashlib.sha1(doc.encode()).hexdigest()[:16]
 
     def describe(self) -> dict:
@@ -63,10 +72,11 @@ class Job:
 def problem_for(job: Job):
     sc = job.scenario()
     base_key = (sc.robot, sc.path, sc.discretisation, sc.points, sc.unscaled)
-    full_key = base_key + (sc.torque, sc.friction)
+    full_key = base_key + (sc.torque, sc.friction, sc.scheme)
     if full_key not in _PROBLEMS:
         sibling = next((p for k, p in _PROBLEMS.items() if k[:5] == base_key), None)
-        _PROBLEMS[full_key] = sibling.variant(sc.torque, sc.friction) if sibling is not None else build(sc)
+        _PROBLEMS[full_key] = (sibling.variant(sc.torque, sc.friction, sc.scheme) if sibling is not None
+                               else build(sc))
     return _PROBLEMS[full_key]
 
 
@@ -77,6 +87,7 @@ def failed_row(job: Job, reason: str, elapsed: float = float("nan")) -> dict:
            "points": sc.points if sc.points is not None else PAPER_POINTS,
            "grid_m": job.levels if job.levels is not None else "",
            "seed": job.seed if job.seed is not None else "", "status": "failed", "reason": reason,
+           "scheme": job.scheme, "certify_tolerance_pct": job.certify if job.certify is not None else "",
            "computation_time": elapsed}
     return {**row, **_meta(job, {})}
 
@@ -110,11 +121,11 @@ def run_job(job: Job, check: bool = True):
     except Exception as exc:  # bad scenario or settings: a failed row, the sweep goes on
         return failed_row(job, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0), {}
     warm_up(solver, problem)
-    res = run(problem, solver, check=check)
+    res = run(problem, solver, check=check, rate=job.rate, certify=job.certify, max_rounds=job.max_rounds)
     row = {**res.row, **_meta(job, res.settings)}
     arrays = {"s": res.solution.s, "sd": res.solution.sd}
     try:
-        arrays["mvc"] = problem.mvc
+        arrays["mvc"] = res.problem.mvc   # the refined problem's, when certification added points
     except Exception:  # noqa: BLE001 - the MVC is for figures only
         pass
     curve = res.solution.extras.get("learning_curve")

@@ -31,8 +31,9 @@ class JointPath(ABC):
     breakpoints = np.zeros(0)
 
     @abstractmethod
-    def evaluate(self, s):
-        """q, q', q'' at the given s (each shape (len(s), n))."""
+    def evaluate(self, s, anchors=None):
+        """q, q', q'' at the given s (each shape (len(s), n)); `anchors` (points already
+        evaluated) may speed it up, never change it beyond the IK tolerance."""
 
     def qpp_left(self, s, q, qp):
         """q'' of the piece behind s (s-), given q and q' there (continuous); equal to the value
@@ -63,7 +64,7 @@ class SplinePath(JointPath):
         self._sp = CubicSpline(s, W, bc_type="natural" if W.shape[0] == 2 else "not-a-knot")  # 2 points: a line
         self.breakpoints = np.zeros(0)
 
-    def evaluate(self, s):
+    def evaluate(self, s, anchors=None):
         s = np.atleast_1d(np.asarray(s, dtype=float))
         return self._sp(s), self._sp(s, 1), self._sp(s, 2)
 
@@ -124,40 +125,61 @@ class CartesianPath(JointPath):
         qpp = solve(J, np.concatenate([ddp, np.zeros(3)]) - drift)
         return qp, qpp, J
 
-    def evaluate(self, s):
+    def evaluate(self, s, anchors=None):
+        """q, q', q'' at s. The continuation visits the requested s in order, with extra steps
+        where they are far apart. `anchors` = (s_a, q_a, qp_a, qpp_a), points already solved on
+        this path (a discretisation's): the continuation restarts from the nearest anchor below
+        each s (one short IK step instead of a walk from s = 0); an s that is an anchor is
+        returned as given."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
         if s.size and (s.min() < 0 or s.max() > 1):
             raise self._error("path positions must lie in [0, 1]")
         order = np.argsort(s, kind="stable")
-        # the continuation visits the requested s in order, with extra steps where they are far apart
-        targets, keep = [], []
-        prev = 0.0
+        a_s = np.zeros(0) if anchors is None else np.asarray(anchors[0], float)
+        a_i = np.searchsorted(a_s, s, side="right") - 1 if a_s.size else np.full(s.size, -1)
+        # the plan: (target s, output index or -1, anchor index to restart from or -1)
+        targets, keep, restart = [], [], []
+        prev, last_anchor = 0.0, -1
         for idx in order:
+            ai = int(a_i[idx])
+            if ai >= 0 and ai != last_anchor and a_s[ai] >= prev:
+                targets.append(a_s[ai]); keep.append(-1); restart.append(ai)
+                prev, last_anchor = a_s[ai], ai
+            if ai >= 0 and a_s[ai] == s[idx]:
+                targets.append(s[idx]); keep.append(idx); restart.append(ai)
+                continue
             gap = s[idx] - prev
             extra = int(np.ceil(gap / MAX_IK_STEP)) - 1 if gap > MAX_IK_STEP else 0
             targets.extend(prev + gap * np.arange(1, extra + 1) / (extra + 1))
-            keep.extend([-1] * extra)
-            targets.append(s[idx]); keep.append(idx)
+            keep.extend([-1] * extra); restart.extend([-1] * extra)
+            targets.append(s[idx]); keep.append(idx); restart.append(-1)
             prev = s[idx]
         targets = np.asarray(targets)
-        P, DP, DDP = self.geometry.evaluate(targets)
+        solve_idx = np.nonzero(np.asarray(restart, int) < 0)[0] if targets.size else np.zeros(0, int)
+        P, DP, DDP = self.geometry.evaluate(targets[solve_idx]) if solve_idx.size else (None, None, None)
         Q = np.empty((s.size, self.n)); QP = np.empty_like(Q); QPP = np.empty_like(Q)
-        Js = np.empty((targets.size, 6, self.n))
+        Js = np.empty((solve_idx.size, 6, self.n))
         q, qp, qpp, s_prev = self._q_start.copy(), None, None, 0.0
+        m = 0
         for i, st in enumerate(targets):
-            q = self._solve(st, P[i], self._predict(q, qp, qpp, st - s_prev))
-            try:
-                qp, qpp, Js[i] = self._derivatives(DP[i], DDP[i], q)
-            except np.linalg.LinAlgError:
-                raise self._error(f"the path meets a kinematic singularity at s = {st:.6f}") from None
-            s_prev = st
+            if restart[i] >= 0:
+                r = restart[i]
+                q, qp, qpp, s_prev = anchors[1][r], anchors[2][r], anchors[3][r], st
+            else:
+                q = self._solve(st, P[m], self._predict(q, qp, qpp, st - s_prev))
+                try:
+                    qp, qpp, Js[m] = self._derivatives(DP[m], DDP[m], q)
+                except np.linalg.LinAlgError:
+                    raise self._error(f"the path meets a kinematic singularity at s = {st:.6f}") from None
+                s_prev = st
+                m += 1
             if keep[i] >= 0:
                 Q[keep[i]], QP[keep[i]], QPP[keep[i]] = q, qp, qpp
-        if targets.size:
+        if solve_idx.size:
             sv = np.linalg.svd(Js, compute_uv=False)
             bad = np.nonzero(sv[:, -1] < 1e-6 * sv[:, 0])[0]
             if bad.size:
-                raise self._error(f"the path meets a kinematic singularity at s = {targets[bad[0]]:.6f}")
+                raise self._error(f"the path meets a kinematic singularity at s = {targets[solve_idx[bad[0]]]:.6f}")
         return Q, QP, QPP
 
     def qpp_left(self, s, q, qp):

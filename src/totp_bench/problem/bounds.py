@@ -14,8 +14,9 @@ not respond to u at that point) has |c x + f sd + g| > L.
 `segment_bounds` is the interval of a segment's acceleration under either constraint scheme
 (problem.py): under interpolation u_k must also lie in the interval of the far end
 (s_{k+1}, sqrt(x_k + 2 Delta_k u_k)), computed with the left coefficients of point k+1. That set
-of u is found inside [u_lo, u_hi] of the near end by bisection (FAR_BISECT steps; the ends returned
-are on the feasible side), assuming it is one interval, as the greedy passes of every
+of u is found inside [u_lo, u_hi] of the near end by a bracketing root search on the far end's
+margin (Illinois regula falsi, bisection where the far state is infeasible; the ends returned are
+on the feasible side, to FAR_RTOL), assuming it is one interval, as the greedy passes of every
 integration-type solver assume for the near end; where neither end of [u_lo, u_hi] holds at the
 far end, FAR_SCAN interior samples look for a feasible u first."""
 
@@ -28,7 +29,7 @@ M_TOL = 1e-12     # |m_j| below this: the joint is treated as not responding to 
 V_TOL = 1e-9      # relative tolerance on the joint speed limit
 # fast-math without the no-inf/no-nan assumptions: the kernels signal infeasibility with inf
 FAST = {"nsz", "arcp", "contract", "afn"}
-FAR_BISECT = 56   # bisection steps for an end of the far-end set (relative width 2^-56)
+FAR_ITER = 80     # root-search steps for an end of the far-end set, at most
 FAR_SCAN = 32     # interior samples when neither end of the near interval holds at the far end
 FAR_RTOL = 1e-12  # slack of the far-end test, relative to the size of its u-interval
 
@@ -134,6 +135,55 @@ def far_ok(k1, x1, u, args):
 
 
 @njit(cache=True)
+def _far_margin(k, x, dk, u, side, args):
+    """Margin of u at the far end (k+1, x + 2 dk u): hi' - u (side 1) or u - lo' (side -1), with
+    the left coefficients; -inf where the far state itself is infeasible."""
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+    x1 = x + 2.0 * dk * u
+    if x1 < 0.0:
+        if x1 < -1e-14:
+            return -math.inf
+        x1 = 0.0
+    lo, hi = accel_bounds_arrays(k + 1, math.sqrt(x1), m, cL, f, g, qp, qL, vmax, amax, lw, lT, ln)
+    if lo == math.inf:
+        return -math.inf
+    tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))
+    if lo > hi + tol:
+        return -math.inf
+    return (hi - u if side > 0 else u - lo) + tol
+
+
+@njit(cache=True)
+def _far_edge(k, x, dk, a, b, side, args):
+    """The end of the far-feasible set between a feasible u = a and an infeasible u = b (b > a for
+    the upper end, side 1; b < a for the lower end, side -1): Illinois regula falsi on the margin,
+    bisection where it is -inf. Returns a feasible u within round-off of the end."""
+    fa = _far_margin(k, x, dk, a, side, args)
+    fb = _far_margin(k, x, dk, b, side, args)
+    kept = 0
+    for _ in range(FAR_ITER):
+        if abs(b - a) <= 4e-16 * (1.0 + abs(a) + abs(b)):
+            break
+        c = 0.5 * (a + b)
+        if fb != -math.inf and fb < fa:
+            r = (a * fb - b * fa) / (fb - fa)
+            if min(a, b) < r < max(a, b):
+                c = r
+        fc = _far_margin(k, x, dk, c, side, args)
+        if fc >= 0.0:
+            a, fa = c, fc
+            if kept == 1:
+                fb *= 0.5
+            kept = 1
+        else:
+            b, fb = c, fc
+            if kept == -1:
+                fa *= 0.5
+            kept = -1
+    return a
+
+
+@njit(cache=True)
 def segment_bounds(k, sd, dk, args):
     """(u_lo, u_hi) of segment k starting at (s_k, sd) under the problem's scheme (module
     docstring); (inf, -inf) when no u satisfies both ends."""
@@ -163,24 +213,21 @@ def segment_bounds(k, sd, dk, args):
                 break
         if a != a:
             return math.inf, -math.inf
-    top = hi
-    if not ok_hi:              # largest feasible u in [a, hi)
-        p, q = a, hi
-        for _ in range(FAR_BISECT):
-            mid = 0.5 * (p + q)
-            if far_ok(k + 1, x + 2.0 * dk * mid, mid, args):
-                p = mid
-            else:
-                q = mid
-        top = p
-    bot = lo
-    if not ok_lo:              # smallest feasible u in (lo, a]
-        p, q = lo, a
-        for _ in range(FAR_BISECT):
-            mid = 0.5 * (p + q)
-            if far_ok(k + 1, x + 2.0 * dk * mid, mid, args):
-                q = mid
-            else:
-                p = mid
-        bot = q
+    top = hi if ok_hi else _far_edge(k, x, dk, a, hi, 1.0, args)
+    bot = lo if ok_lo else _far_edge(k, x, dk, a, lo, -1.0, args)
     return bot, top
+
+
+@njit(cache=True)
+def stop_ok(k, x, dk, args):
+    """Whether segment k can end exactly at rest from x = sd_k^2: u* = -x / (2 Delta_k) lies in the
+    u-interval of (k, sd_k) and, under interpolation, in that of (k+1, 0) (left coefficients).
+    Tested exactly at sd_{k+1} = 0: near rest sqrt(x_{k+1}) makes the far-end bound move with an
+    infinite slope, so a small slack in x_{k+1} is a large one in u."""
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+    lo, hi = accel_bounds_arrays(k, math.sqrt(x), m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+    u = -x / (2.0 * dk)
+    tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))
+    if not (lo - tol <= u <= hi + tol):
+        return False
+    return (not interp) or far_ok(k + 1, 0.0, u, args)

@@ -96,7 +96,7 @@ def refined(path, disc: Discretisation, new_s) -> Discretisation:
     new_s = np.setdiff1d(np.asarray(new_s, float), disc.s)
     if new_s.size == 0:
         return disc
-    q_n, qp_n, qpp_n = path.evaluate(new_s)
+    q_n, qp_n, qpp_n = path.evaluate(new_s, anchors=(disc.s, disc.q, disc.qp, disc.qpp))
     s = np.concatenate([disc.s, new_s])
     order = np.argsort(s, kind="stable")
     cat = lambda a, b: np.concatenate([a, b])[order]  # noqa: E731

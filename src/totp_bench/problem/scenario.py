@@ -20,6 +20,7 @@ class Scenario:
     discretisation: str = "selective"  # "selective" or "uniform"
     points: int | None = None          # uniform: N; selective: target N (None = PAPER_POINTS)
     unscaled: bool = False             # selective with the paper's raw thresholds (no target)
+    scheme: str = "collocation"        # constraint scheme (problem.py): "collocation" or "interpolation"
 
 
 def load_scenario_path(robot, path_file):
@@ -43,4 +44,5 @@ def build(sc: Scenario, robot=None, path=None):
     """DiscreteProblem of a scenario (robot and path may be passed in to reuse their IK)."""
     robot = robot or load_robot(sc.robot)
     path = path or load_scenario_path(robot, sc.path)
-    return build_problem(robot, path, discretise(path, sc), torque=sc.torque, friction=sc.friction)
+    return build_problem(robot, path, discretise(path, sc), torque=sc.torque, friction=sc.friction,
+                         scheme=sc.scheme)

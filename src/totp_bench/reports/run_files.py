@@ -1,5 +1,7 @@
 """The files of one `totp-bench run`: summary.csv (one row), trajectory.csv (one row per grid
-point), summary.md, learning_curve.csv (learners), run.json (settings, seeds, versions, check).
+point), trajectory_<rate>hz.csv (one row per controller sample: the file a drive is given),
+summary.md, learning_curve.csv (learners), run.json (settings, seeds, versions, check,
+certification rounds).
 
 Everything is rendered in memory first, then each file is written atomically, so an interrupted
 or failed run leaves complete files or none."""
@@ -10,7 +12,8 @@ import numpy as np
 import pandas as pd
 
 from ..evaluation.run import SUMMARY_COLUMNS
-from ..evaluation.trajectory import trajectory, trajectory_columns, trajectory_table
+from ..evaluation.trajectory import (controller_name, controller_table, trajectory, trajectory_columns,
+                                     trajectory_table)
 from ..provenance import provenance
 from ..atomic import write_frame, write_text
 from .markdown import fmt
@@ -32,8 +35,20 @@ def summary_markdown(row: dict, result, prov: dict) -> str:
                   "| joint | at grid points | between points |", "|---|---|---|"]
         for j in range(len(c.grid_torque_pct)):
             lines.append(f"| {j + 1} | {c.grid_torque_pct[j]:.3g} | {c.between_torque_pct[j]:.3g} |")
-        lines += ["", f"{c.samples} samples (1 kHz and every grid point). Between points collocation has an "
-                  "O(Delta) error by construction; at grid points a correct solver shows ~0.", ""]
+        lines += ["", f"{c.samples} samples ({c.rate:g} Hz, both ends of every segment). Scheme {c.scheme}: "
+                  + ("the limits are imposed at each segment's start, so between points collocation has an O(Delta) "
+                     "error by construction" if c.scheme == "collocation" else
+                     "the limits are imposed at both ends of every segment (O(Delta^2) error between points)")
+                  + "; at grid points a correct solver shows ~0.", "", c.verdict(row.get("certify_tolerance_pct") or None), ""]
+    cert = result.certification
+    if cert is not None:
+        lines += ["## Certified refinement", "", f"tolerance {cert.tolerance_pct:g} % at {cert.rate:g} Hz, "
+                  f"{'certified' if cert.certified else 'not certified'}" + (f": {cert.reason}" if cert.reason else ""), "",
+                  "| round | points | status | T [s] | worst violation [%] |", "|---|---|---|---|---|"]
+        for rd in cert.rounds:
+            lines.append(f"| {rd['round']} | {rd['points']} | {rd['status']} | {fmt(rd.get('T', ''))} | "
+                         f"{fmt(rd.get('max_pct', ''))} |")
+        lines.append("")
     lines += ["## Settings", "", "```json", json.dumps(result.settings, indent=1, default=str), "```", "",
               "## Provenance", "", "| | |", "|---|---|",
               f"| date (UTC) | {prov['date_utc']} |", f"| CPU | {prov['cpu']} |"]
@@ -64,6 +79,9 @@ def write_run(outdir, result, scenario: dict | None = None):
     if sol.ok:
         tr = trajectory(pr, sol.s, sol.sd)
         files["trajectory.csv"] = pd.DataFrame(trajectory_table(tr), columns=trajectory_columns(pr.n))
+    ctrl = result.check.controller if (sol.ok and result.check is not None) else None
+    if ctrl is not None:
+        files[controller_name(result.check.rate)] = pd.DataFrame(controller_table(ctrl), columns=trajectory_columns(pr.n))
     curve = sol.extras.get("learning_curve")
     if curve is not None:
         ep, ret = curve
@@ -76,7 +94,8 @@ def write_run(outdir, result, scenario: dict | None = None):
             "provenance": prov}
     texts = {"summary.md": summary_markdown(row, result, prov),
              "run.json": json.dumps(_jsonable(meta), indent=1, default=str) + "\n"}
-    for stale in ("trajectory.csv", "learning_curve.csv"):  # no leftovers of an earlier run in outdir
+    stale_files = ["trajectory.csv", "learning_curve.csv"] + [p.name for p in outdir.glob("trajectory_*hz.csv")]
+    for stale in stale_files:  # no leftovers of an earlier run in outdir
         if stale not in files and (outdir / stale).exists():
             (outdir / stale).unlink()
     written = []

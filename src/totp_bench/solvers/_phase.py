@@ -9,9 +9,10 @@ import math
 import numpy as np
 from numba import njit
 
-from ..problem.bounds import segment_bounds
+from ..problem.bounds import segment_bounds, stop_ok
 
-BISECT = 60
+BISECT = 60      # steps of a bracketing search (bisection, or Illinois regula falsi) at most
+X_RTOL = 1e-12   # round-off slack of "lands at or below target" (interpolation clips u at x_{k+1} = 0 exactly)
 
 
 @njit(cache=True)
@@ -19,19 +20,64 @@ def max_x_reaching(k, dk, target, xmax, args):
     """Largest x in [0, xmax] at point k from which the maximum deceleration lands at or below
     `target` at k+1: x + 2 dk u_lo(k, sqrt x) <= target, with a non-empty u-interval.
     Bisection assumes that set is an interval [0, x*] (x + 2 dk u_lo nondecreasing, the greedy
-    condition). Returns -1 if even x = 0 fails."""
+    condition). Returns -1 if even x = 0 fails. Under interpolation a target of rest (0) is
+    tested exactly (bounds.stop_ok)."""
+    if target <= 0.0 and args[11]:
+        return _max_x_stopping(k, dk, xmax, args)
     lo, hi = segment_bounds(k, math.sqrt(xmax), dk, args)
-    if lo <= hi and xmax + 2.0 * dk * lo <= target:
+    if lo <= hi and xmax + 2.0 * dk * lo <= target + X_RTOL * (1.0 + xmax):
         return xmax
     lo, hi = segment_bounds(k, 0.0, dk, args)
-    if lo > hi or 2.0 * dk * lo > target:
+    if lo > hi or 2.0 * dk * lo > target + X_RTOL:
+        return -1.0
+    # bracketing search between a = 0 (lands low enough) and b = xmax (does not): Illinois regula
+    # falsi on the margin target - (x + 2 dk u_lo), bisection where the state is infeasible
+    a, fa = 0.0, _landing_margin(k, dk, target, 0.0, args)
+    b, fb = xmax, _landing_margin(k, dk, target, xmax, args)
+    kept = 0
+    for _ in range(BISECT):
+        if b - a <= 4e-16 * (1.0 + b):
+            break
+        c = 0.5 * (a + b)
+        if fb != -math.inf and fb < fa:
+            r = (a * fb - b * fa) / (fb - fa)
+            if a < r < b:
+                c = r
+        fc = _landing_margin(k, dk, target, c, args)
+        if fc >= 0.0:
+            a, fa = c, fc
+            if kept == 1:
+                fb *= 0.5
+            kept = 1
+        else:
+            b, fb = c, fc
+            if kept == -1:
+                fa *= 0.5
+            kept = -1
+    return a
+
+
+@njit(cache=True)
+def _landing_margin(k, dk, target, x, args):
+    """target (+ round-off slack) - (x + 2 dk u_lo(k, sqrt x)); -inf where (k, sqrt x) has no u."""
+    lo, hi = segment_bounds(k, math.sqrt(x), dk, args)
+    if lo > hi:
+        return -math.inf
+    return target + X_RTOL * (1.0 + x) - (x + 2.0 * dk * lo)
+
+
+@njit(cache=True)
+def _max_x_stopping(k, dk, xmax, args):
+    """Largest x in [0, xmax] from which segment k ends exactly at rest (bisection); -1 if none."""
+    if stop_ok(k, xmax, dk, args):
+        return xmax
+    if not stop_ok(k, 0.0, dk, args):
         return -1.0
     a = 0.0
     b = xmax
     for _ in range(BISECT):
         mid = 0.5 * (a + b)
-        lo, hi = segment_bounds(k, math.sqrt(mid), dk, args)
-        if lo <= hi and mid + 2.0 * dk * lo <= target:
+        if stop_ok(k, mid, dk, args):
             a = mid
         else:
             b = mid

@@ -14,7 +14,8 @@ replaced by an upper bound t0_k + t1_k b_k, a conservative inner approximation:
     sqrt(x) <= sqrt(x*)/2 + x / (2 sqrt(x*)), x* = mvc_k^2. On every feasible state
     (x <= mvc_k^2) it is at most mvc_k <= sd_vel_k, so it dominates the velocity bound;
   - "velocity-limit": sqrt(x) <= sd_vel_k (the lowest torque over the reachable speed range).
-At k = 0 the term is exact (b_0 = 0 is fixed, so t0 = t1 = 0), and so at k = N-1 (interpolation).
+At k = 0 the term is exact (b_0 = 0 is fixed, so t0 = t1 = 0), and so at k = N-1 (interpolation);
+there it is dropped for gamma < 0 as well (the cone tolerance lets c reach ~1e-4 at b = 0).
 
 Interpolation scheme (problem.py): the rows of point k+1, with the coefficients of the piece behind
 it (problem.rows(side="behind")), are imposed as well at the far end of segment k, in the same
@@ -248,7 +249,9 @@ class ConvexModel:
                            (np.tile(np.arange(K), 2), np.concatenate([np.arange(K), np.arange(1, N)]))), shape=(K, N))
         S_pt = _select(rows.pt, N)
         mask = rows.approximated
-        g_exact = np.where(mask, 0.0, np.minimum(rows.gamma, 0.0))
+        # at a fixed point (b = 0) the gamma term is exactly 0: dropped, not gamma c with c <= sqrt(b),
+        # whose cone tolerance (c up to ~1e-4 at b = 0) would relax the rest rows there
+        g_exact = np.where(mask | rows.fixed[:, None], 0.0, np.minimum(rows.gamma, 0.0))
         g_bound = np.where(mask, rows.gamma, 0.0)
         A_b = (_per_point(rows.alpha) @ (_select(rows.seg, K) @ D) + _per_point(rows.beta) @ S_pt).tocsr()
         G_c = (_per_point(g_exact) @ S_pt).tocsr()
