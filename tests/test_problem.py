@@ -108,4 +108,9 @@ def test_selective_raw_thresholds_are_finer_than_527(stadium):
 def test_uniform(robot, stadium):
     d = discretize.uniform(stadium, 100)
     pr = build_problem(robot, stadium, d, torque="constant", friction="none")
-    assert pr.N == 100 and np.allclose(np.diff(pr.s), 1 / 99)
+    assert pr.N == 100
+    # uniform but for the points moved onto the path's junctions (q'' jumps there)
+    assert set(stadium.breakpoints) <= set(pr.s)
+    moved = ~np.isclose(pr.s, np.linspace(0, 1, 100), rtol=0, atol=1e-12)
+    assert moved.sum() == len(stadium.breakpoints)
+    assert np.all(np.abs(pr.s - np.linspace(0, 1, 100)) <= 0.5 / 99 + 1e-12)

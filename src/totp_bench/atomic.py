@@ -33,6 +33,11 @@ def write_text(path, text: str):
         fh.write(text)
 
 
-def write_frame(path, frame):
+def write_frame(path, frame, exact_columns=()):
+    """CSV with 10 significant digits; `exact_columns` (s and sd of a trajectory, which a check
+    re-integrates) with 17, so that they read back bit for bit."""
+    frame = frame.copy() if exact_columns else frame
+    for col in exact_columns:
+        frame[col] = [repr(float(v)) for v in frame[col]]
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
         frame.to_csv(fh, index=False, float_format="%.10g")

@@ -276,16 +276,33 @@ def cmd_reproduce(args):
 
 
 def cmd_check(args):
+    import math
     from .evaluation.check_file import check_trajectory_file
-    rep, info = check_trajectory_file(args.trajectory, args.robot, args.path, args.torque, args.friction)
+    if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
+        raise TotpError(f"--tolerance {args.tolerance}: must be a percentage >= 0")
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise TotpError(f"--rate {args.rate}: must be a positive rate in Hz")
+    rep, info = check_trajectory_file(args.trajectory, args.robot, args.path, args.torque, args.friction,
+                                      rate=args.rate, scheme=args.scheme)
+    if info["kind"] == "samples":
+        print(f"{args.trajectory}: {info['points']} controller samples at {info['rate']:g} Hz (checked as given), "
+              f"duration {info['execution_time']:.6f} s, torque {args.torque}, friction {args.friction}")
+        print("joint  samples %  speed %")
+        for j in range(len(rep.grid_torque_pct)):
+            print(f"{j + 1:>5}  {rep.grid_torque_pct[j]:>9.4g}  {rep.grid_speed_pct[j]:>7.4g}")
+        worst = rep.max_grid_violation_pct
+        print(f"max violation: {worst:.4g} % at the samples")
+        print(rep.verdict(args.tolerance))
+        return 0 if worst <= args.tolerance else 1
     print(f"{args.trajectory}: {info['points']} points, execution time {info['execution_time']:.6f} s, "
-          f"torque {args.torque}, friction {args.friction}, {rep.samples} samples")
+          f"torque {args.torque}, friction {args.friction}, scheme {args.scheme}, {rep.samples} samples")
     print("joint  grid-points %  between %  speed %")
     for j in range(len(rep.grid_torque_pct)):
         print(f"{j + 1:>5}  {rep.grid_torque_pct[j]:>12.4g}  {rep.between_torque_pct[j]:>9.4g}  "
               f"{max(rep.grid_speed_pct[j], rep.between_speed_pct[j]):>7.4g}")
     worst = rep.max_grid_violation_pct
     print(f"max violation: {worst:.4g} % at grid points, {rep.max_violation_pct:.4g} % anywhere")
+    print(rep.verdict(args.tolerance))
     return 0 if worst <= args.tolerance else 1
 
 
@@ -352,13 +369,18 @@ def build_parser():
     rp.add_argument("--levels", default=None, help="comma-separated M instead of 500,1000,1500,2000")
     add_sweep_args(rp, 10)
     rp.set_defaults(func=cmd_reproduce)
-    ck = sub.add_parser("check", help="independent torque check of a trajectory.csv (ours or another tool's)")
+    ck = sub.add_parser("check", help="independent torque check of a trajectory.csv or trajectory_<rate>hz.csv "
+                                      "(ours or another tool's)")
     ck.add_argument("trajectory")
     ck.add_argument("--robot", default="gsk_rb03a1")
     ck.add_argument("--path", default=None)
     ck.add_argument("--torque", choices=TORQUE_MODES, default="speed-dependent")
     ck.add_argument("--friction", choices=FRICTION_MODES, default="full")
-    ck.add_argument("--tolerance", type=float, default=1e-4, help="allowed violation at grid points [%%]")
+    ck.add_argument("--tolerance", type=float, default=1e-4,
+                    help="allowed violation at grid points, or at every sample of a controller-rate file [%%]")
+    ck.add_argument("--rate", type=float, default=1000.0, help="controller rate of the check between grid points [Hz]")
+    ck.add_argument("--scheme", choices=["collocation", "interpolation"], default="collocation",
+                    help="where the limits count as imposed: each segment's start, or both ends")
     ck.set_defaults(func=cmd_check)
     pl = sub.add_parser("plot", help="regenerate the figures of a results folder without re-solving")
     pl.add_argument("results")

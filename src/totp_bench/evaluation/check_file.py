@@ -1,6 +1,11 @@
-"""`totp-bench check`: the independent checker on a trajectory file (trajectory.csv format: at
-least the columns s and sd, one row per grid point, s increasing from 0 to 1), made by this
-toolkit or another tool."""
+"""`totp-bench check`: the independent checker on a trajectory file, made by this toolkit or
+another tool. Either file of a run:
+  - trajectory.csv: one row per grid point (at least the columns s and sd, s increasing from 0
+    to 1); checked at the grid points and at the controller rate in between (checker.check_profile);
+  - trajectory_<rate>hz.csv: one row per controller sample (columns t, s, sd, sdd at least, t
+    uniformly spaced but for the last step); each sample checked as given (checker.check_samples).
+The kind is told from the content: a t column uniformly spaced (to 1e-9) with an sdd column is a
+controller-rate file."""
 
 from pathlib import Path
 
@@ -10,11 +15,11 @@ import pandas as pd
 from ..errors import TotpError
 from ..model.robot import load_robot
 from ..problem.scenario import load_scenario_path
-from .checker import check_profile
+from .checker import check_profile, check_samples
 from .metrics import execution_time
 
 
-def read_profile(path):
+def _read(path):
     path = Path(path)
     try:
         df = pd.read_csv(path)
@@ -24,6 +29,26 @@ def read_profile(path):
         raise TotpError(f"{path}: not a CSV file ({exc})") from None
     except OSError as exc:
         raise TotpError(f"{path}: cannot be read ({exc.strerror})") from None
+    return path, df
+
+
+def is_controller_file(df) -> bool:
+    """A trajectory at the controller rate: t uniformly spaced but for the last step, and sdd."""
+    if not {"t", "s", "sd", "sdd"} <= set(map(str, df.columns)) or len(df) < 4:
+        return False
+    t = pd.to_numeric(df["t"], errors="coerce").to_numpy(float)
+    dt = np.diff(t)
+    if not np.all(np.isfinite(dt)) or dt[0] <= 0:
+        return False
+    return bool(np.all(np.abs(dt[:-1] - dt[0]) <= 1e-9 * max(dt[0], 1e-300)) and 0 < dt[-1] <= dt[0] * (1 + 1e-9))
+
+
+def read_profile(path):
+    path, df = _read(path)
+    return _profile(path, df)
+
+
+def _profile(path, df):
     for col in ("s", "sd"):
         if col not in df.columns:
             raise TotpError(f"{path}: missing column '{col}' (have: {', '.join(map(str, df.columns))})")
@@ -49,9 +74,26 @@ def read_profile(path):
     return s, sd
 
 
-def check_trajectory_file(path, robot="gsk_rb03a1", path_file=None, torque="speed-dependent", friction="full"):
-    s, sd = read_profile(path)
+def _samples(path, df):
+    s, sd = _profile(path, df)
+    t = pd.to_numeric(df["t"], errors="coerce").to_numpy(float)
+    sdd = pd.to_numeric(df["sdd"], errors="coerce").to_numpy(float)
+    bad = np.nonzero(~np.isfinite(sdd))[0]
+    if bad.size:
+        raise TotpError(f"{path}: row {bad[0] + 2}: column 'sdd' is not a finite number")
+    return t, s, sd, sdd
+
+
+def check_trajectory_file(path, robot="gsk_rb03a1", path_file=None, torque="speed-dependent", friction="full",
+                          rate=1000.0, scheme="collocation"):
+    """(CheckReport, info) of either kind of trajectory file (module docstring)."""
+    path, df = _read(path)
     rb = load_robot(robot)
     jp = load_scenario_path(rb, path_file)
-    rep = check_profile(rb, jp, s, sd, torque, friction)
-    return rep, {"points": len(s), "execution_time": execution_time(s, sd)}
+    if is_controller_file(df):
+        t, s, sd, sdd = _samples(path, df)
+        rep = check_samples(rb, jp, t, s, sd, sdd, torque, friction)
+        return rep, {"kind": "samples", "points": len(s), "execution_time": float(t[-1]), "rate": rep.rate}
+    s, sd = _profile(path, df)
+    rep = check_profile(rb, jp, s, sd, torque, friction, rate=rate, scheme=scheme)
+    return rep, {"kind": "grid", "points": len(s), "execution_time": execution_time(s, sd), "rate": rate}

@@ -30,6 +30,7 @@ from .metrics import segment_times
 MAX_SAMPLES = 2_000_000
 START, INNER, END = 0, 1, 2     # sample kinds: segment start, a time sample, segment end
 GRID_TAU = 1e-12                # a time sample this close (relative to T) to a segment start is that point
+JUNCTION_TOL = 1e-9             # a grid point this close to a path junction (in s) is the junction
 
 
 @dataclass
@@ -166,6 +167,12 @@ def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0, grid_sta
         raise ProblemError(f"the profile takes {T:.4g} s: more than {MAX_SAMPLES} samples at {rate:g} Hz "
                            "(it stands still, or sd is far too small)")
     K = s.size - 1
+    b = np.asarray(path.breakpoints, float)
+    if b.size:  # a file's s written to 10 digits: a point that is a junction is made one again
+        near = np.abs(s[:, None] - b[None, :]) <= JUNCTION_TOL
+        i, j = np.nonzero(near)
+        s = s.copy()
+        s[i] = b[j]
     u = np.diff(sd**2) / (2.0 * np.diff(s))
     # the grid points: one IK each; the far end of segment k uses the left q'' of point k+1
     if grid_states is not None:
@@ -173,7 +180,6 @@ def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0, grid_sta
     else:
         qg, qpg, qppg = path.evaluate(s)
     qpp_left = qppg.copy()
-    b = np.asarray(path.breakpoints, float)
     if b.size:
         hit = np.nonzero(np.min(np.abs(s[:, None] - b[None, :]), axis=1) <= 1e-12)[0]
         if hit.size:
@@ -255,7 +261,7 @@ def check_samples(robot, path, t, s, sd, sdd, torque, friction) -> CheckReport:
     idx = np.arange(len(t))
     smp = Samples(np.asarray(t, float), idx, np.full(len(t), INNER), s, sd, sdd, q, qd, qdd, tq, lim, tv, vv)
     dts = np.diff(np.asarray(t, float))
-    rate = float(1.0 / np.median(dts)) if dts.size else 0.0
+    rate = float(np.round(1.0 / np.median(dts), 6)) if dts.size else 0.0
     rep = _report(smp, np.ones(len(t), bool), n, len(t), rate, "samples", False)
     rep.segment_pct = None
     return rep

@@ -9,9 +9,12 @@ LIMITATIONS = """## Known limitations
 - The robot is a GSK-RB03A1-*class* model assembled from public data (reference sheet), not the
   paper's identified robot: absolute execution times and returns differ from the paper's; compare
   percentages, not absolute values.
-- Every solver solves the same collocation model (constraints at the grid points). Between grid
-  points the 1 kHz checker reports the O(Delta) collocation error; "at grid pts %" is the check of
-  what the solvers were asked to satisfy.
+- Every solver of a table solves the same discrete model, its scheme in the title: collocation
+  (the paper's: each segment's limits at its start; between grid points the checker at the
+  controller rate reports the O(Delta) error) or interpolation (the limits at both ends of every
+  segment; O(Delta^2)). "at grid pts %" is the check of what the solvers were asked to satisfy;
+  "executable" counts the runs whose worst violation anywhere, at the check rate, is within the
+  certification tolerance (0.5 % without one); "certified" the runs certified by refinement.
 - Rows marked not exact (toppra, socp under viscous friction or speed-dependent limits) solve a
   conservative convex inner approximation of the scenario.
 - scp and casadi find local optima of the nonconvex problem. The greedy methods (NI-like,

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pandas as pd
 
-SCENARIO_KEYS = ["robot", "path", "torque", "friction", "discretisation", "points"]
+SCENARIO_KEYS = ["robot", "path", "torque", "friction", "discretisation", "points", "scheme"]
 
 
 def _num(series):
@@ -17,15 +17,22 @@ def variant_label(row) -> str:
     ov = json.loads(row.get("job") or "{}").get("overrides", "{}") if isinstance(row.get("job"), str) else "{}"
     ov = json.loads(ov) if isinstance(ov, str) else {}
     extra = ", ".join(f"{k}={str(v).lower()}" for k, v in sorted(ov.items()))
+    tol = pd.to_numeric(pd.Series([row.get("certify_tolerance_pct", "")]), errors="coerce").iloc[0]
+    if tol == tol:
+        extra = ", ".join(x for x in (extra, f"certify {tol:g} %") if x)
     return f"{row['solver']} ({extra})" if extra else str(row["solver"])
 
 
 def prepare(frame: pd.DataFrame) -> pd.DataFrame:
     df = frame.copy()
     for col in ("execution_time", "return", "computation_time", "first_success_episode", "convergence_episode",
-                "max_violation_pct", "max_grid_violation_pct", "points", "grid_m"):
+                "max_violation_pct", "max_grid_violation_pct", "points", "grid_m", "final_points",
+                "execution_time_uncertified", "certify_tolerance_pct"):
         if col in df:
             df[col] = _num(df[col])
+    if "scheme" not in df:   # results from before the interpolation scheme
+        df["scheme"] = "collocation"
+    df["scheme"] = df["scheme"].fillna("collocation").replace("", "collocation")
     df["ok"] = df["status"].isin(["optimal", "feasible"])
     df["variant"] = [variant_label(r) for _, r in df.iterrows()]
     df["exact_flag"] = df.get("exact", "").astype(str).str.lower().isin(["true", "1"])
@@ -72,6 +79,11 @@ def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
             "convergence episode": g.convergence_episode.mean(),
             "max violation %": ok.max_violation_pct.max() if len(ok) else np.nan,
             "at grid pts %": ok.max_grid_violation_pct.max() if len(ok) else np.nan,
+            "executable": _conv(g.executable) if "executable" in g else "",
+            "certified": _conv(g.certified) if "certified" in g else "",
+            "final points": g.final_points.mean() if "final_points" in g and g.final_points.notna().any() else np.nan,
+            "certification cost % of T": (100 * (ok.execution_time / ok.execution_time_uncertified - 1)).mean()
+            if "execution_time_uncertified" in g and len(ok) and ok.certify_tolerance_pct.notna().any() else np.nan,
             "reason": "; ".join(sorted(set(g.loc[~g.ok, "reason"].astype(str))))[:160],
         })
     return pd.DataFrame(rows)
@@ -92,5 +104,5 @@ def scenario_tables(frame: pd.DataFrame):
         for M, part in parts:
             grid = f"{pts} x {int(M)} grid" if M is not None else f"{pts} points"
             title = (f"{desc.get('robot')}, {desc.get('path')}, torque {desc.get('torque')}, friction "
-                     f"{desc.get('friction')}, {desc.get('discretisation')} {grid}")
+                     f"{desc.get('friction')}, {desc.get('discretisation')} {grid}, {desc.get('scheme', 'collocation')}")
             yield title, aggregate(part, T_best, grid_dp_return(sc, M) if M is not None else np.nan)

@@ -12,7 +12,6 @@ from numba import njit
 from ..problem.bounds import segment_bounds, stop_ok
 
 BISECT = 60      # steps of a bracketing search (bisection, or Illinois regula falsi) at most
-X_RTOL = 1e-12   # round-off slack of "lands at or below target" (interpolation clips u at x_{k+1} = 0 exactly)
 
 
 @njit(cache=True)
@@ -25,13 +24,26 @@ def max_x_reaching(k, dk, target, xmax, args):
     if target <= 0.0 and args[11]:
         return _max_x_stopping(k, dk, xmax, args)
     lo, hi = segment_bounds(k, math.sqrt(xmax), dk, args)
-    if lo <= hi and xmax + 2.0 * dk * lo <= target + X_RTOL * (1.0 + xmax):
+    if lo <= hi and xmax + 2.0 * dk * lo <= target:
         return xmax
     lo, hi = segment_bounds(k, 0.0, dk, args)
-    if lo > hi or 2.0 * dk * lo > target + X_RTOL:
+    if lo > hi or 2.0 * dk * lo > target:
         return -1.0
-    # bracketing search between a = 0 (lands low enough) and b = xmax (does not): Illinois regula
-    # falsi on the margin target - (x + 2 dk u_lo), bisection where the state is infeasible
+    if not args[11]:
+        # collocation: bisection between a = 0 (lands low enough) and b = xmax (does not); where the
+        # set is not an interval (the greedy condition fails) it finds the crossing it always found
+        a = 0.0
+        b = xmax
+        for _ in range(BISECT):
+            mid = 0.5 * (a + b)
+            lo, hi = segment_bounds(k, math.sqrt(mid), dk, args)
+            if lo <= hi and mid + 2.0 * dk * lo <= target:
+                a = mid
+            else:
+                b = mid
+        return a
+    # interpolation (each margin evaluation costs a far-end search): Illinois regula falsi on the
+    # margin target - (x + 2 dk u_lo), bisection where the state is infeasible
     a, fa = 0.0, _landing_margin(k, dk, target, 0.0, args)
     b, fb = xmax, _landing_margin(k, dk, target, xmax, args)
     kept = 0
@@ -59,11 +71,11 @@ def max_x_reaching(k, dk, target, xmax, args):
 
 @njit(cache=True)
 def _landing_margin(k, dk, target, x, args):
-    """target (+ round-off slack) - (x + 2 dk u_lo(k, sqrt x)); -inf where (k, sqrt x) has no u."""
+    """target - (x + 2 dk u_lo(k, sqrt x)); -inf where (k, sqrt x) has no u."""
     lo, hi = segment_bounds(k, math.sqrt(x), dk, args)
     if lo > hi:
         return -math.inf
-    return target + X_RTOL * (1.0 + x) - (x + 2.0 * dk * lo)
+    return target - (x + 2.0 * dk * lo)
 
 
 @njit(cache=True)
