@@ -7,6 +7,11 @@ the q'' of the segment's own piece, path.qpp_left), the torque from pinocchio rn
 at the actual joint speed, and it is compared with the torque limit of the chosen mode at that
 speed, and the speed with the joint speed limit.
 
+Coulomb friction jumps where a joint's velocity changes sign inside a segment (q'_j = 0 between
+two points): the torque is discontinuous there, and a sample grid at any rate can step over the
+jump. Every such event is located (secant steps on q'_j along the exact path) and sampled just
+before and just after it, so a violation there is never missed by sampling luck.
+
 "At grid points" are the samples where the scheme imposes the limits: the start of every segment
 (its acceleration at s_k) under collocation, both ends of every segment under interpolation.
 Every other sample counts as "between points" (under collocation the far end of each segment and
@@ -25,10 +30,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ProblemError
+from ..model.robot import QD_DEADBAND
 from .metrics import segment_times
 
 MAX_SAMPLES = 2_000_000
-START, INNER, END = 0, 1, 2     # sample kinds: segment start, a time sample, segment end
+START, INNER, END, EVENT = 0, 1, 2, 3   # sample kinds: segment start, time sample, segment end, friction event
+EVENT_SECANT = 4                # secant steps locating a sign change of q'_j inside a segment
+EVENT_OFFSET = 1e-4             # events are sampled this far (relative to the segment) on either side,
+                                # enough for |qd_j| to leave the friction dead band
 GRID_TAU = 1e-12                # a time sample this close (relative to T) to a segment start is that point
 JUNCTION_TOL = 1e-9             # a grid point this close to a path junction (in s) is the junction
 
@@ -139,13 +148,14 @@ def joint_states(path, s_t, sd_t, sdd_t):
     return q, qp, qpp, qp * sd_t[:, None], qp * sdd_t[:, None] + qpp * (sd_t**2)[:, None]
 
 
-def _dynamics(robot, q, qp, qd, qdd, torque, friction):
+def _dynamics(robot, q, qp, qd, qdd, torque, friction, direction=None):
     """tau, tau_max, torque and speed violation [%] at the samples (rnea per sample, friction at
-    the actual speed for all samples at once: robot.inverse_dynamics, vectorised)."""
+    the actual speed for all samples at once: robot.inverse_dynamics, vectorised). `direction`:
+    the sign of the motion where a joint stands still (default q')."""
     import pinocchio as pin
     model, data = robot.model, robot.model.createData()
     tq = np.array([pin.rnea(model, data, q[i], qd[i], qdd[i]) for i in range(len(q))]).reshape(len(q), robot.nq)
-    tq = tq + robot.friction_torque(qd, friction, direction=qp)
+    tq = tq + robot.friction_torque(qd, friction, direction=qp if direction is None else direction)
     lim = robot.torque_limits(qd, torque).reshape(len(q), robot.nq)
     with np.errstate(divide="ignore", invalid="ignore"):
         tv = np.where(lim > 0, np.maximum(np.abs(tq) - lim, 0.0) / lim * 100.0,
@@ -192,16 +202,59 @@ def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0, grid_sta
     s_t[-1], sd_t[-1] = s[-1], sd[-1]
     q_t, qp_t, qpp_t = path.evaluate(np.clip(s_t, 0.0, 1.0), anchors=(s, qg, qpg, qppg))
     ks = np.arange(K)
-    parts = {  # starts, ends, time samples
-        "t": (t_grid[:-1], t_grid[1:], t_fine), "seg": (ks, ks, seg),
-        "kind": (np.full(K, START), np.full(K, END), np.full(t_fine.size, INNER)),
-        "s": (s[:-1], s[1:], s_t), "sd": (sd[:-1], sd[1:], sd_t), "sdd": (u, u, sdd_t),
-        "q": (qg[:-1], qg[1:], q_t), "qp": (qpg[:-1], qpg[1:], qp_t), "qpp": (qppg[:-1], qpp_left[1:], qpp_t)}
+    ev = _friction_events(robot, path, s, sd, u, t_grid, friction, (s, qg, qpg, qppg))
+    parts = {  # starts, ends, time samples, friction events
+        "t": (t_grid[:-1], t_grid[1:], t_fine, ev["t"]), "seg": (ks, ks, seg, ev["seg"]),
+        "kind": (np.full(K, START), np.full(K, END), np.full(t_fine.size, INNER), np.full(ev["t"].size, EVENT)),
+        "s": (s[:-1], s[1:], s_t, ev["s"]), "sd": (sd[:-1], sd[1:], sd_t, ev["sd"]),
+        "sdd": (u, u, sdd_t, ev["sdd"]), "q": (qg[:-1], qg[1:], q_t, ev["q"]),
+        "qp": (qpg[:-1], qpg[1:], qp_t, ev["qp"]), "qpp": (qppg[:-1], qpp_left[1:], qpp_t, ev["qpp"])}
     a = {k: np.concatenate(v) for k, v in parts.items()}
     qd = a["qp"] * a["sd"][:, None] + 0.0
     qdd = a["qp"] * a["sdd"][:, None] + a["qpp"] * (a["sd"] ** 2)[:, None]
-    tq, lim, tv, vv = _dynamics(robot, a["q"], a["qp"], qd, qdd, torque, friction)
+    # at a velocity reversal (a grid point with q'_j = 0) friction takes the segment's own sign:
+    # ahead of a segment start, behind a segment end (as the problem's g and g_left do)
+    still = np.abs(a["qp"]) <= QD_DEADBAND
+    sign_of_motion = np.where(a["kind"][:, None] == END, -a["qpp"], a["qpp"])
+    direction = np.where(still & np.isin(a["kind"], (START, END))[:, None], sign_of_motion, a["qp"])
+    tq, lim, tv, vv = _dynamics(robot, a["q"], a["qp"], qd, qdd, torque, friction, direction)
     return Samples(a["t"], a["seg"], a["kind"], a["s"], a["sd"], a["sdd"], a["q"], qd, qdd, tq, lim, tv, vv)
+
+
+def _friction_events(robot, path, s, sd, u, t_grid, friction, anchors) -> dict:
+    """Samples just before and after every sign change of q'_j inside a segment (module
+    docstring), for the joints with Coulomb friction."""
+    n = robot.nq
+    empty = {"t": np.zeros(0), "seg": np.zeros(0, int), "s": np.zeros(0), "sd": np.zeros(0), "sdd": np.zeros(0),
+             "q": np.zeros((0, n)), "qp": np.zeros((0, n)), "qpp": np.zeros((0, n))}
+    if friction == "none":
+        return empty
+    qp = anchors[2]
+    coul = np.asarray(robot.coulomb, float) > 0
+    sgn = np.where(np.abs(qp) > QD_DEADBAND, np.sign(qp), 0.0)   # a joint the path does not move: none
+    a, b = qp[:-1], qp[1:]
+    k, j = np.nonzero((sgn[:-1] * sgn[1:] < 0) & coul[None, :])
+    if not k.size:
+        return empty
+    lo, hi = s[k].copy(), s[k + 1].copy()
+    flo, fhi = a[k, j].copy(), b[k, j].copy()
+    x = lo - flo * (hi - lo) / (fhi - flo)
+    for _ in range(EVENT_SECANT):   # secant steps, kept inside the bracket (regula falsi)
+        fx = path.evaluate(x, anchors=anchors)[1][np.arange(k.size), j]
+        left = np.sign(fx) == np.sign(flo)
+        lo, flo = np.where(left, x, lo), np.where(left, fx, flo)
+        hi, fhi = np.where(left, hi, x), np.where(left, fhi, fx)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(fhi != flo, lo - flo * (hi - lo) / (fhi - flo), x)
+        x = np.clip(x, lo, hi)
+    d = EVENT_OFFSET * (s[k + 1] - s[k])
+    kk = np.concatenate([k, k])
+    se = np.clip(np.concatenate([x - d, x + d]), s[kk], s[kk + 1])
+    sde = np.sqrt(np.maximum(sd[kk] ** 2 + 2.0 * u[kk] * (se - s[kk]), 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dt = np.where(np.abs(u[kk]) > 1e-300, (sde - sd[kk]) / u[kk], (se - s[kk]) / np.maximum(sd[kk], 1e-300))
+    q, qpe, qppe = path.evaluate(se, anchors=anchors)
+    return {"t": t_grid[kk] + dt, "seg": kk, "s": se, "sd": sde, "sdd": u[kk], "q": q, "qp": qpe, "qpp": qppe}
 
 
 def _worst(smp: Samples) -> dict:

@@ -122,12 +122,12 @@ def mvc_arrays(sd_vel, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, lim_n, sca
 def far_ok(k1, x1, u, args):
     """Whether acceleration u holds at point k1 with x1 = sd^2 (the far end of segment k1 - 1),
     with the left coefficients (c_left, qpp_left) of k1."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     if x1 < 0.0:
         if x1 < -1e-14:
             return False
         x1 = 0.0
-    lo, hi = accel_bounds_arrays(k1, math.sqrt(x1), m, cL, f, g, qp, qL, vmax, amax, lw, lT, ln)
+    lo, hi = accel_bounds_arrays(k1, math.sqrt(x1), m, cL, f, gL, qp, qL, vmax, amax, lw, lT, ln)
     if lo > hi + FAR_RTOL * (1.0 + abs(lo) + abs(hi)):
         return False
     tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))
@@ -138,13 +138,13 @@ def far_ok(k1, x1, u, args):
 def _far_margin(k, x, dk, u, side, args):
     """Margin of u at the far end (k+1, x + 2 dk u): hi' - u (side 1) or u - lo' (side -1), with
     the left coefficients; -inf where the far state itself is infeasible."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     x1 = x + 2.0 * dk * u
     if x1 < 0.0:
         if x1 < -1e-14:
             return -math.inf
         x1 = 0.0
-    lo, hi = accel_bounds_arrays(k + 1, math.sqrt(x1), m, cL, f, g, qp, qL, vmax, amax, lw, lT, ln)
+    lo, hi = accel_bounds_arrays(k + 1, math.sqrt(x1), m, cL, f, gL, qp, qL, vmax, amax, lw, lT, ln)
     if lo == math.inf:
         return -math.inf
     tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))
@@ -187,7 +187,7 @@ def _far_edge(k, x, dk, a, b, side, args):
 def segment_bounds(k, sd, dk, args):
     """(u_lo, u_hi) of segment k starting at (s_k, sd) under the problem's scheme (module
     docstring); (inf, -inf) when no u satisfies both ends."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
     if not interp or lo > hi:
         return lo, hi
@@ -224,7 +224,7 @@ def stop_ok(k, x, dk, args):
     u-interval of (k, sd_k) and, under interpolation, in that of (k+1, 0) (left coefficients).
     Tested exactly at sd_{k+1} = 0: near rest sqrt(x_{k+1}) makes the far-end bound move with an
     infinite slope, so a small slack in x_{k+1} is a large one in u."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     lo, hi = accel_bounds_arrays(k, math.sqrt(x), m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
     u = -x / (2.0 * dk)
     tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))

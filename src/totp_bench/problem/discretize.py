@@ -17,6 +17,12 @@ arrives there, used by the interpolation scheme) in `qpp_left`. The jump itself 
 `junction_jumps`. A segment never straddles a junction, so each segment's rows use its own
 piece's one-sided q'' at both of its ends.
 
+Velocity reversals (where some q'_j changes sign: the joint stops and turns, and its Coulomb
+friction jumps from +Fc to -Fc, a jump of the torque along the path) are grid points too, located
+by regula falsi on the exact q'_j to REVERSAL_TOL in s, and moved onto like the junctions; the
+problem gives them one-sided friction signs (problem.py). Without them a segment across a
+reversal has an O(Delta) torque error under either scheme, which a check at any rate can step over.
+
 Refinement (`refined`): the points of a discretisation plus new ones, with q, q', q'' of the new
 points from the exact path (IK by continuation, exact derivatives), never interpolated.
 
@@ -30,6 +36,10 @@ import numpy as np
 from numba import njit
 
 from ..errors import ProblemError
+from ..model.robot import QD_DEADBAND
+
+REVERSAL_TOL = 1e-13   # |s - s*| of a located velocity reversal
+MERGE_TOL = 1e-9       # reversals (of several joints) closer than this in s are one point
 
 PAPER_EPSILON = 0.01
 PAPER_SIGMA = 0.1
@@ -69,25 +79,97 @@ def with_left(path, s, q, qp, qpp):
     return left
 
 
-def snap_to_junctions(s, breakpoints):
-    """Move the point nearest each breakpoint onto it (the ends stay; N is kept)."""
+def force_points(s, forced):
+    """s with every forced location (junctions, velocity reversals) among its points: the nearest
+    point that is not an end or already forced moves onto it, so N is kept; where there is none
+    within half a spacing, the location is inserted. Returns (s, moved mask, inserted count)."""
     s = np.array(s, float, copy=True)
-    for b in np.asarray(breakpoints, float):
-        i = int(np.argmin(np.abs(s - b)))
-        if 0 < i < s.size - 1:
+    fixed = np.zeros(s.size, bool)
+    fixed[0] = fixed[-1] = True
+    extra = []
+    forced = np.sort(np.asarray(forced, float))
+    if forced.size:
+        forced = forced[np.concatenate([[True], np.diff(forced) > MERGE_TOL])]
+    moved = np.zeros(s.size, bool)
+    for b in forced:
+        d = np.abs(s - b)
+        hit = np.nonzero(d <= MERGE_TOL)[0]
+        if hit.size:   # a point is (nearly) there already: it becomes the location
+            i = int(hit[0])
+            if s[i] != b and not fixed[i]:
+                s[i], moved[i] = b, True
+            fixed[i] = True
+            continue
+        d[fixed] = np.inf
+        i = int(np.argmin(d))
+        if np.isfinite(d[i]) and s[i - 1] < b < s[i + 1]:
             s[i] = b
-        else:  # the nearest point is an end: insert instead
-            s = np.sort(np.append(s, b))
-    return np.unique(s)
+            fixed[i] = moved[i] = True
+        else:
+            extra.append(b)
+    if extra:
+        s = np.concatenate([s, extra])
+        moved = np.concatenate([moved, np.ones(len(extra), bool)])
+        order = np.argsort(s, kind="stable")
+        s, moved = s[order], moved[order]
+    return s, moved, len(extra)
+
+
+def velocity_reversals(path, s, q, qp, qpp):
+    """The s where some q'_j changes sign between consecutive points (module docstring)."""
+    sgn = np.where(np.abs(qp) > QD_DEADBAND, np.sign(qp), 0.0)
+    k, j = np.nonzero(sgn[:-1] * sgn[1:] < 0)
+    if not k.size:
+        return np.zeros(0)
+    anchors = (s, q, qp, qpp)
+    lo, hi, flo, fhi = s[k].copy(), s[k + 1].copy(), qp[k, j].copy(), qp[k + 1, j].copy()
+    x = lo - flo * (hi - lo) / (fhi - flo)
+    side = np.zeros(k.size)
+    for _ in range(60):      # Illinois regula falsi on q'_j(s), bracketed
+        fx = path.evaluate(x, anchors=anchors)[1][np.arange(k.size), j]
+        done = (np.abs(fx) <= 1e-14) | (hi - lo <= REVERSAL_TOL)
+        if done.all():
+            break
+        left = np.sign(fx) == np.sign(flo)
+        fhi = np.where(left & (side > 0), 0.5 * fhi, fhi)
+        flo = np.where(~left & (side < 0), 0.5 * flo, flo)
+        lo, flo = np.where(left, x, lo), np.where(left, fx, flo)
+        hi, fhi = np.where(left, hi, x), np.where(left, fhi, fx)
+        side = np.where(left, 1.0, -1.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(fhi != flo, lo - flo * (hi - lo) / (fhi - flo), 0.5 * (lo + hi))
+        x = np.where(done, x, np.clip(x, lo, hi))
+    out = np.sort(x)
+    keep = np.concatenate([[True], np.diff(out) > MERGE_TOL])
+    return out[keep]
+
+
+def _with_forced(path, s, q, qp, qpp, info, reversals=None):
+    """The points with the junctions and velocity reversals among them, re-evaluated where moved;
+    reversals None: located between these points."""
+    rev = velocity_reversals(path, s, q, qp, qpp) if reversals is None else np.asarray(reversals, float)
+    forced = np.concatenate([np.asarray(path.breakpoints, float), rev])
+    s2, moved, inserted = force_points(s, forced)
+    if moved.any() or s2.size != s.size:
+        keep = ~moved
+        q2 = np.empty((s2.size, q.shape[1])); qp2 = np.empty_like(q2); qpp2 = np.empty_like(q2)
+        old = np.searchsorted(s, s2[keep])
+        q2[keep], qp2[keep], qpp2[keep] = q[old], qp[old], qpp[old]
+        q2[moved], qp2[moved], qpp2[moved] = path.evaluate(s2[moved], anchors=(s, q, qp, qpp))
+        s, q, qp, qpp = s2, q2, qp2, qpp2
+    info = dict(info, junctions=int(len(path.breakpoints)), velocity_reversals=[float(v) for v in rev],
+                forced_points_inserted=int(inserted))
+    return s, q, qp, qpp, info
 
 
 def uniform(path, points: int) -> Discretisation:
     if points < 3:
         raise ProblemError(f"--points must be at least 3, got {points}")
-    s = snap_to_junctions(np.linspace(0.0, 1.0, int(points)), path.breakpoints)
+    s = np.linspace(0.0, 1.0, int(points))
+    s, _, _ = force_points(s, path.breakpoints)
     q, qp, qpp = path.evaluate(s)
-    return Discretisation("uniform", s, q, qp, qpp, qpp_left=with_left(path, s, q, qp, qpp),
-                          info={"junctions_snapped": int(len(path.breakpoints))})
+    s, q, qp, qpp, info = _with_forced(path, s, q, qp, qpp, {})
+    return Discretisation("uniform", s, q, qp, qpp, qpp_left=with_left(path, s, q, qp, qpp), info=info)
 
 
 def refined(path, disc: Discretisation, new_s) -> Discretisation:
@@ -178,7 +260,10 @@ def selective(path, epsilon=PAPER_EPSILON, sigma=PAPER_SIGMA, target_points=None
         _, _, left = path.evaluate([max(b - 1e-9, 0.0)])
         ib = np.searchsorted(s_c, b)
         jumps.append(float(np.max(np.abs(qpp[ib] - left[0]))))
-    return Discretisation("selective", s_c[idx], q[idx], qp[idx], qpp[idx], epsilon * scale, sigma * scale, scale,
-                          info={"candidates": int(s_c.size), "junction_jumps": jumps,
-                                "paper_epsilon": epsilon, "paper_sigma": sigma},
-                          qpp_left=with_left(path, s_c[idx], q[idx], qp[idx], qpp[idx]))
+    # reversals located on the fine candidate grid, then forced among the selected points
+    rev = velocity_reversals(path, s_c, q, qp, qpp)
+    s, qs, qps, qpps, info = _with_forced(path, s_c[idx], q[idx], qp[idx], qpp[idx],
+                                           {"candidates": int(s_c.size), "junction_jumps": jumps,
+                                            "paper_epsilon": epsilon, "paper_sigma": sigma}, reversals=rev)
+    return Discretisation("selective", s, qs, qps, qpps, epsilon * scale, sigma * scale, scale, info=info,
+                          qpp_left=with_left(path, s, qs, qps, qpps))

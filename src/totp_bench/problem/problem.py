@@ -20,7 +20,10 @@ Two constraint schemes (toppra's names), `scheme`:
     (bounds.segment_bounds).
 
 sgn(q') (eq. 8) uses a dead band: |q'_j| <= QD_DEADBAND = 1e-9 counts as 0 (the wrist joint of the
-reference path has q'_4 = 0 up to round-off); the checker uses the same band (model.robot)."""
+reference path has q'_4 = 0 up to round-off); the checker uses the same band (model.robot). At a
+velocity reversal (a grid point where q'_j = 0 but q''_j != 0, discretize.py) the sign is
+one-sided like q'': the segment leaving the point moves with sgn(q''_j) (in g), the segment
+arriving with -sgn(q''_j from behind) (in g_left, used by the far end under interpolation)."""
 
 from dataclasses import dataclass, field
 
@@ -58,6 +61,7 @@ class DiscreteProblem:
     scheme: str = "collocation"
     c_left: np.ndarray = None     # c with the q'' of the piece behind each point (interpolation)
     qpp_left: np.ndarray = None
+    g_left: np.ndarray = None     # g with the friction sign of the segment arriving (velocity reversals)
     _mvc: np.ndarray = field(default=None, repr=False)
 
     def __post_init__(self):
@@ -65,6 +69,8 @@ class DiscreteProblem:
             raise ProblemError(f"unknown scheme {self.scheme!r}; use one of {', '.join(SCHEMES)}")
         if self.qpp_left is None:
             self.qpp_left, self.c_left = self.qpp, self.c
+        if self.g_left is None:
+            self.g_left = self.g
 
     # --- shape -------------------------------------------------------------------------
     @property
@@ -87,9 +93,9 @@ class DiscreteProblem:
     @property
     def kernel_args(self):
         """The arrays the compiled kernels take after (k, sd): the 11 of accel_bounds_arrays, then
-        the scheme flag and the far-end (left) coefficients c_left, qpp_left."""
+        the scheme flag and the far-end (left) coefficients c_left, qpp_left, g_left."""
         return (self.m, self.c, self.f, self.g, self.qp, self.qpp, self.vmax, self.amax,
-                self.lim_w, self.lim_T, self.lim_n, self.interpolation, self.c_left, self.qpp_left)
+                self.lim_w, self.lim_T, self.lim_n, self.interpolation, self.c_left, self.qpp_left, self.g_left)
 
     # --- the u-interval and the MVC ----------------------------------------------------
     def accel_bounds(self, k: int, sd: float):
@@ -127,7 +133,8 @@ class DiscreteProblem:
         """The first `points` points as a problem of their own (warm-up of compiled solvers)."""
         import dataclasses
         sl = slice(0, int(points))
-        arrays = {k: getattr(self, k)[sl] for k in ("s", "q", "qp", "qpp", "m", "c", "f", "g", "c_left", "qpp_left")}
+        arrays = {k: getattr(self, k)[sl] for k in ("s", "q", "qp", "qpp", "m", "c", "f", "g", "c_left", "qpp_left",
+                                                     "g_left")}
         disc = dataclasses.replace(self.disc, **{k: getattr(self.disc, k)[sl] for k in ("s", "q", "qp", "qpp", "qpp_left")})
         return dataclasses.replace(self, disc=disc, _mvc=None, **arrays)
 
@@ -149,11 +156,11 @@ class DiscreteProblem:
         """Rows per point, each divided by a positive scale (its torque or speed bound) so that
         all rows are O(1). Returns alpha, beta, gamma, delta of shape (N, R) and a list of R
         labels. Exact only for concave torque-speed curves (min over the segment lines).
-        side="behind": with the coefficients of the piece behind each point (c_left, qpp_left),
-        the rows of the far end of the segment arriving there (interpolation scheme)."""
+        side="behind": with the coefficients of the segment arriving at each point (c_left,
+        qpp_left, g_left), the rows of its far end (interpolation scheme)."""
         if side not in ("ahead", "behind"):
             raise ValueError(f"side must be 'ahead' or 'behind', got {side!r}")
-        cc, qpp = (self.c, self.qpp) if side == "ahead" else (self.c_left, self.qpp_left)
+        cc, qpp, gg = (self.c, self.qpp, self.g) if side == "ahead" else (self.c_left, self.qpp_left, self.g_left)
         A, B, G, D, labels = [], [], [], [], []
         aq = np.abs(self.qp)
         for j, curve in enumerate(self.curves):
@@ -169,7 +176,7 @@ class DiscreteProblem:
                     A.append(sign * self.m[:, j] * sc)
                     B.append(sign * cc[:, j] * sc)
                     G.append((sign * self.f[:, j] - b * aq[:, j]) * sc)
-                    D.append((sign * self.g[:, j] - a) * sc)
+                    D.append((sign * gg[:, j] - a) * sc)
                     labels.append(f"tau{j + 1}{'+' if sign > 0 else '-'}seg{i}")
             if np.isfinite(self.amax[j]):
                 sc = 1.0 / self.amax[j]
@@ -210,8 +217,17 @@ def _limit_tables(curves):
     return W, T, cnt
 
 
-def coefficients(robot, q, qp, qpp, friction):
-    """m, c, f, g at every point (paper eqs. 5-8) from pinocchio rnea."""
+def friction_signs(qp, qpp):
+    """sgn(q') with the dead band; where q'_j = 0 the sign of the motion ahead, sgn(q''_j) (a
+    velocity reversal; 0 for a joint the path does not move)."""
+    moving = np.abs(qp) > QD_DEADBAND
+    ahead = np.where(np.abs(qpp) > QD_DEADBAND, np.sign(qpp), 0.0)
+    return np.where(moving, np.sign(qp), ahead)
+
+
+def coefficients(robot, q, qp, qpp, friction, sgn=None):
+    """m, c, f, g at every point (paper eqs. 5-8) from pinocchio rnea; sgn = the Coulomb signs
+    (default friction_signs(qp, qpp))."""
     model, data = robot.model, robot.model.createData()
     N, n = q.shape
     m = np.empty((N, n)); c = np.empty((N, n)); g = np.empty((N, n))
@@ -223,7 +239,7 @@ def coefficients(robot, q, qp, qpp, friction):
         g[k] = gr
     f = np.zeros((N, n))
     if friction in ("coulomb", "full"):
-        sgn = np.where(np.abs(qp) <= QD_DEADBAND, 0.0, np.sign(qp))
+        sgn = friction_signs(qp, qpp) if sgn is None else sgn
         g = g + robot.coulomb[None, :] * sgn
     if friction == "full":
         f = robot.viscous[None, :] * qp
@@ -249,10 +265,15 @@ def build_problem(robot, path, disc, torque="speed-dependent", friction="full",
     junction = np.nonzero(np.any(qpp_left != qpp, axis=1))[0]
     if junction.size:  # c = M(q) q'' + C(q, q') q': only the q'' term differs
         c_left[junction] = coefficients(robot, disc.q[junction], qp[junction], qpp_left[junction], "none")[1]
+    g_left = g.copy()
+    if friction in ("coulomb", "full"):   # arriving at a velocity reversal: the sign of the motion behind
+        sgn_ahead, sgn_behind = friction_signs(qp, qpp), -friction_signs(np.zeros_like(qp), qpp_left)
+        sgn_left = np.where(np.abs(qp) > QD_DEADBAND, sgn_ahead, sgn_behind)
+        g_left = g + robot.coulomb[None, :] * (sgn_left - sgn_ahead)
     curves = robot.curves(torque)
     W, T, cnt = _limit_tables(curves)
     return DiscreteProblem(robot=robot, path=path, disc=disc, torque=torque, friction=friction,
                            s=disc.s.copy(), q=disc.q.copy(), qp=qp, qpp=qpp, m=m, c=c, f=f, g=g,
                            vmax=robot.speed_limits.astype(float), amax=robot.acceleration_limits.astype(float),
                            lim_w=W, lim_T=T, lim_n=cnt, curves=curves, scheme=scheme, c_left=c_left,
-                           qpp_left=qpp_left)
+                           qpp_left=qpp_left, g_left=g_left)

@@ -122,7 +122,7 @@ def action_range(k, i, s, delta, M, args):
     the state violates (u_lo > u_hi or a velocity limit) or cannot move. Point k+1 = N-1 admits
     only j = 0, and only if sd_min,k+1 = 0. Under the interpolation scheme the range keeps only
     the levels whose step also holds the limits at (k+1, j delta) (far_levels)."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     sd = i * delta
     lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
     if lo > hi:

@@ -324,7 +324,7 @@ def greedy_forward(s, klo, khi, up, nup, lo, nlo, st, nst, tol, kargs):
     is not an interval there) or KERNEL (rows and kernel disagree) stop the pass; unproven[k] marks
     the uncapped steps whose optimality condition fails (the pass goes on: the profile stays
     feasible, only its optimality is no longer proven)."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = kargs
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = kargs
     N = s.size
     y = np.zeros(N)
     capped = np.zeros(N - 1, np.bool_)
@@ -448,8 +448,8 @@ def greedy_segments(s, klo, khi, args):
             return y, k, OUTSIDE
         if x1 < klo[k + 1] ** 2 * (1.0 - KERNEL_RTOL) - 1e-300:
             return y, k, OUTSIDE
-        m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL = args
-        flo, fhi = accel_bounds_arrays(k + 1, math.sqrt(max(x1, 0.0)), m, cL, f, g, qp, qL, vmax, amax, lw, lT, ln)
+        m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
+        flo, fhi = accel_bounds_arrays(k + 1, math.sqrt(max(x1, 0.0)), m, cL, f, gL, qp, qL, vmax, amax, lw, lT, ln)
         fslack = KERNEL_RTOL * (1.0 + abs(flo) + abs(fhi))
         if flo == math.inf or not (flo - fslack <= u <= fhi + fslack):
             return y, k, KERNEL
