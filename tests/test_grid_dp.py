@@ -59,7 +59,8 @@ def one_joint_problem(one_joint_robot):
 
 @pytest.mark.parametrize("points, M", [(6, 12), (8, 8)])
 def test_grid_dp_equals_brute_force(points, M):
-    p = build(Scenario(discretisation="uniform", points=points))
+    # the first points of a uniform grid (a whole loop has 9 forced points: junctions, reversals)
+    p = build(Scenario(discretisation="uniform", points=60)).head(points)
     mdp = build_mdp(p, M, "none")
     ranges = {(k, i): action_range(k, i, mdp.s, mdp.delta, M, mdp.args) for k in range(points - 1) for i in range(M + 1)}
 

@@ -15,8 +15,8 @@ from test_learners import IAVRL_PCT_SEED0
 
 M = 100
 BUDGET = 50_000
-PLUS_PCT_SEED0 = 97.032       # measured: iavrl-plus, 60 uniform points (junctions snapped) x 100 levels, seed 0, prior
-PLUS_PCT_SEED0_NO_PRIOR = 85.159
+PLUS_PCT_SEED0 = 97.518       # measured: iavrl-plus, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, prior
+PLUS_PCT_SEED0_NO_PRIOR = 89.764
 PCT_TOL = 0.05
 
 

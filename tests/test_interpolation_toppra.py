@@ -111,7 +111,7 @@ def test_no_junction_uses_toppra_own_interpolation(small):
     """A grid without junctions (behind rows = ahead rows) goes through toppra's Interpolation,
     with the same profile as the stacked constraint."""
     p = small["convex"]
-    p = dataclasses.replace(p, c_left=p.c, qpp_left=p.qpp, _mvc=None)
+    p = dataclasses.replace(p, c_left=p.c, qpp_left=p.qpp, g_left=p.g, _mvc=None)
     sol = make_solver("toppra").solve(p)
     assert sol.status == "optimal" and sol.extras["toppra_discretization"] == "interpolation (toppra's own)"
     rows = p.rows(include_velocity=False)

@@ -25,7 +25,16 @@ def test_friction_switch(robot, reference_problem):
     none = reference_problem.variant(friction="none")
     coul = reference_problem.variant(friction="coulomb")
     assert np.all(none.f == 0) and np.all(coul.f == 0) and np.any(reference_problem.f != 0)
-    np.testing.assert_allclose(coul.g - none.g, robot.coulomb * np.sign(reference_problem.qp))
+    sgn = np.sign(reference_problem.qp)
+    # at a velocity reversal (q'_j = 0 at a grid point) the sign of the segment ahead: sgn(q''_j)
+    still = reference_problem.qp == 0
+    sgn[still] = np.where(np.abs(reference_problem.qpp[still]) > 1e-9, np.sign(reference_problem.qpp[still]), 0.0)
+    np.testing.assert_allclose(coul.g - none.g, robot.coulomb * sgn)
+    rev = np.searchsorted(reference_problem.s, reference_problem.disc.info["velocity_reversals"])
+    assert rev.size == 6 and np.all(np.any(still[rev], axis=1))
+    # the segment arriving there moved the other way: g_left carries the opposite sign
+    d = (coul.g_left - coul.g)[rev]
+    assert np.all(np.abs(d[still[rev]] - (-2 * robot.coulomb[None, :] * sgn[rev])[still[rev]]) < 1e-12)
 
 
 def _brute_force_interval(pr, k, sd, grid):
@@ -88,6 +97,7 @@ def test_selective_discretisation_targets_the_paper_count(stadium):
     d = discretize.selective(stadium, target_points=527)
     assert d.points == 527
     assert np.all(np.isin(stadium.breakpoints, d.s))          # junctions are grid points
+    assert len(d.info["velocity_reversals"]) == 6 and np.all(np.isin(d.info["velocity_reversals"], d.s))
     assert d.s[0] == 0 and d.s[-1] == 1 and np.all(np.diff(d.s) > 0)
     # inside each smooth piece adjacent points respect the scaled thresholds
     piece = np.searchsorted(stadium.pieces(), d.s, side="right") - 1
@@ -109,8 +119,11 @@ def test_uniform(robot, stadium):
     d = discretize.uniform(stadium, 100)
     pr = build_problem(robot, stadium, d, torque="constant", friction="none")
     assert pr.N == 100
-    # uniform but for the points moved onto the path's junctions (q'' jumps there)
+    # uniform but for the points moved onto the path's junctions (q'' jumps there) and velocity
+    # reversals (a joint turns: Coulomb friction jumps there)
     assert set(stadium.breakpoints) <= set(pr.s)
+    rev = d.info["velocity_reversals"]
+    assert len(rev) == 6 and set(rev) <= set(pr.s)
     moved = ~np.isclose(pr.s, np.linspace(0, 1, 100), rtol=0, atol=1e-12)
-    assert moved.sum() == len(stadium.breakpoints)
+    assert moved.sum() == len(stadium.breakpoints) + len(rev)
     assert np.all(np.abs(pr.s - np.linspace(0, 1, 100)) <= 0.5 / 99 + 1e-12)

@@ -234,11 +234,23 @@ def selective(path, epsilon=PAPER_EPSILON, sigma=PAPER_SIGMA, target_points=None
         raise ProblemError("selective thresholds epsilon and sigma must be > 0")
     s_c, piece = _candidates(path, candidates)
     q, qp, qpp = path.evaluate(s_c)
+    # velocity reversals located on the fine candidate grid become candidates and forced points of
+    # the march (edges of its pieces, like the junctions): the thresholds still hold around them
+    rev = velocity_reversals(path, s_c, q, qp, qpp)
+    if rev.size:
+        rq, rqp, rqpp = path.evaluate(rev, anchors=(s_c, q, qp, qpp))
+        order = np.argsort(np.concatenate([s_c, rev]), kind="stable")
+        s_c = np.concatenate([s_c, rev])[order]
+        q, qp, qpp = (np.concatenate([a, b])[order] for a, b in ((q, rq), (qp, rqp), (qpp, rqpp)))
+        edges = np.concatenate([path.pieces()[:-1], rev, [1.0]])
+        edges.sort()
+        piece = np.searchsorted(edges, s_c, side="right") - 1
+        piece[-1] = len(edges) - 2
     scale = 1.0
     idx = _march(qp, qpp, piece, epsilon, sigma)
     if target_points is not None:
         target = int(target_points)
-        n_forced = len(path.breakpoints) + 2
+        n_forced = len(path.breakpoints) + len(rev) + 2
         if target < n_forced + 1 or target > s_c.size:
             raise ProblemError(f"selective target of {target} points is outside [{n_forced + 1}, {s_c.size}] for this path")
         lo, hi = 1e-4, 1e4   # count(scale) is non-increasing in scale
@@ -260,10 +272,8 @@ def selective(path, epsilon=PAPER_EPSILON, sigma=PAPER_SIGMA, target_points=None
         _, _, left = path.evaluate([max(b - 1e-9, 0.0)])
         ib = np.searchsorted(s_c, b)
         jumps.append(float(np.max(np.abs(qpp[ib] - left[0]))))
-    # reversals located on the fine candidate grid, then forced among the selected points
-    rev = velocity_reversals(path, s_c, q, qp, qpp)
-    s, qs, qps, qpps, info = _with_forced(path, s_c[idx], q[idx], qp[idx], qpp[idx],
-                                           {"candidates": int(s_c.size), "junction_jumps": jumps,
-                                            "paper_epsilon": epsilon, "paper_sigma": sigma}, reversals=rev)
+    s, qs, qps, qpps = s_c[idx], q[idx], qp[idx], qpp[idx]
+    info = {"candidates": int(s_c.size), "junction_jumps": jumps, "paper_epsilon": epsilon, "paper_sigma": sigma,
+            "junctions": int(len(path.breakpoints)), "velocity_reversals": [float(v) for v in rev]}
     return Discretisation("selective", s, qs, qps, qpps, epsilon * scale, sigma * scale, scale, info=info,
                           qpp_left=with_left(path, s, qs, qps, qpps))
