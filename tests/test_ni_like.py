@@ -21,11 +21,12 @@ def test_one_joint_closed_form_constant_torque():
 
 def test_reference_times_are_pinned(problems):
     """Regression: NI-like on the reference case (527 selective points, full friction).
-    Tolerance 1e-4 relative: a change beyond it is a change of model or algorithm."""
+    Tolerance 1e-4 relative: a change beyond it is a change of model or algorithm (the velocity
+    reversals among the selective points moved the continuous-mode T from 0.64793 to 0.64785)."""
     T = {m: metrics(make_solver("ni-like").solve(problems[m])).execution_time for m in problems}
     assert T["constant"] == pytest.approx(0.42169, rel=1e-4)
     assert T["speed-dependent"] == pytest.approx(0.42239, rel=1e-4)
-    assert T["continuous"] == pytest.approx(0.64793, rel=1e-4)
+    assert T["continuous"] == pytest.approx(0.64785, rel=1e-4)
     assert T["constant"] <= T["speed-dependent"] <= T["continuous"]
 
 

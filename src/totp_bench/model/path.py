@@ -24,6 +24,8 @@ from .geometry import check_keys, polyline_from_table, stadium_from_table
 
 IK_TOL = 1e-10        # residual (m and rad) of the IK solution
 MAX_IK_STEP = 0.002   # largest s step of the continuation (keeps one branch)
+ANCHORED_STEP = 0.01  # largest step from a point already solved nearby (anchors): the second-order
+                      # prediction from its q', q'' is within 1e-5 rad there
 
 
 class JointPath(ABC):
@@ -118,11 +120,11 @@ class CartesianPath(JointPath):
         model, data, fid = self.robot.model, self._data, self.robot.tool_frame_id
         J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         twist = np.concatenate([dp, np.zeros(3)])  # fixed orientation: zero angular rate
-        solve = np.linalg.solve if self.n == 6 else (lambda A, b: np.linalg.lstsq(A, b, rcond=None)[0])
-        qp = solve(J, twist)
+        Jinv = np.linalg.inv(J) if self.n == 6 else np.linalg.pinv(J)   # one factorisation, two solves
+        qp = Jinv @ twist
         pin.forwardKinematics(model, data, q, qp, np.zeros(self.n))
         drift = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
-        qpp = solve(J, np.concatenate([ddp, np.zeros(3)]) - drift)
+        qpp = Jinv @ (np.concatenate([ddp, np.zeros(3)]) - drift)
         return qp, qpp, J
 
     def evaluate(self, s, anchors=None):
@@ -149,7 +151,8 @@ class CartesianPath(JointPath):
                 targets.append(s[idx]); keep.append(idx); restart.append(ai)
                 continue
             gap = s[idx] - prev
-            extra = int(np.ceil(gap / MAX_IK_STEP)) - 1 if gap > MAX_IK_STEP else 0
+            step = ANCHORED_STEP if last_anchor >= 0 else MAX_IK_STEP
+            extra = int(np.ceil(gap / step)) - 1 if gap > step else 0
             targets.extend(prev + gap * np.arange(1, extra + 1) / (extra + 1))
             keep.extend([-1] * extra); restart.extend([-1] * extra)
             targets.append(s[idx]); keep.append(idx); restart.append(-1)

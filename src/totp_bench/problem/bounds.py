@@ -184,9 +184,10 @@ def _far_edge(k, x, dk, a, b, side, args):
 
 
 @njit(cache=True)
-def segment_bounds(k, sd, dk, args):
+def segment_bounds(k, sd, dk, args, need=3):
     """(u_lo, u_hi) of segment k starting at (s_k, sd) under the problem's scheme (module
-    docstring); (inf, -inf) when no u satisfies both ends."""
+    docstring); (inf, -inf) when no u satisfies both ends. need: 1 = only u_lo is wanted, 2 = only
+    u_hi (the other end is then the near end's, not cut by the far end), 3 = both."""
     m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
     if not interp or lo > hi:
@@ -213,8 +214,8 @@ def segment_bounds(k, sd, dk, args):
                 break
         if a != a:
             return math.inf, -math.inf
-    top = hi if ok_hi else _far_edge(k, x, dk, a, hi, 1.0, args)
-    bot = lo if ok_lo else _far_edge(k, x, dk, a, lo, -1.0, args)
+    top = hi if (ok_hi or not (need & 2)) else _far_edge(k, x, dk, a, hi, 1.0, args)
+    bot = lo if (ok_lo or not (need & 1)) else _far_edge(k, x, dk, a, lo, -1.0, args)
     return bot, top
 
 

@@ -23,10 +23,10 @@ def max_x_reaching(k, dk, target, xmax, args):
     tested exactly (bounds.stop_ok)."""
     if target <= 0.0 and args[11]:
         return _max_x_stopping(k, dk, xmax, args)
-    lo, hi = segment_bounds(k, math.sqrt(xmax), dk, args)
+    lo, hi = segment_bounds(k, math.sqrt(xmax), dk, args, 1)
     if lo <= hi and xmax + 2.0 * dk * lo <= target:
         return xmax
-    lo, hi = segment_bounds(k, 0.0, dk, args)
+    lo, hi = segment_bounds(k, 0.0, dk, args, 1)
     if lo > hi or 2.0 * dk * lo > target:
         return -1.0
     if not args[11]:
@@ -36,7 +36,7 @@ def max_x_reaching(k, dk, target, xmax, args):
         b = xmax
         for _ in range(BISECT):
             mid = 0.5 * (a + b)
-            lo, hi = segment_bounds(k, math.sqrt(mid), dk, args)
+            lo, hi = segment_bounds(k, math.sqrt(mid), dk, args, 1)
             if lo <= hi and mid + 2.0 * dk * lo <= target:
                 a = mid
             else:
@@ -72,7 +72,7 @@ def max_x_reaching(k, dk, target, xmax, args):
 @njit(cache=True)
 def _landing_margin(k, dk, target, x, args):
     """target - (x + 2 dk u_lo(k, sqrt x)); -inf where (k, sqrt x) has no u."""
-    lo, hi = segment_bounds(k, math.sqrt(x), dk, args)
+    lo, hi = segment_bounds(k, math.sqrt(x), dk, args, 1)
     if lo > hi:
         return -math.inf
     return target - (x + 2.0 * dk * lo)

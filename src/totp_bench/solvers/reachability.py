@@ -387,17 +387,17 @@ def upper_profile(s, klo, khi, up, nup):
 def _min_x_reaching(k, dk, target, xmax, args):
     """Smallest x in [0, xmax] whose maximum acceleration reaches `target` at k+1:
     x + 2 dk u_hi >= target with a non-empty segment interval (bisection); -1 if none."""
-    lo, hi = segment_bounds(k, 0.0, dk, args)
+    lo, hi = segment_bounds(k, 0.0, dk, args, 2)
     if lo <= hi and 2.0 * dk * hi >= target:
         return 0.0
-    lo, hi = segment_bounds(k, math.sqrt(xmax), dk, args)
+    lo, hi = segment_bounds(k, math.sqrt(xmax), dk, args, 2)
     if not (lo <= hi and xmax + 2.0 * dk * hi >= target):
         return -1.0
     a = 0.0
     b = xmax
     for _ in range(BISECT):
         mid = 0.5 * (a + b)
-        lo, hi = segment_bounds(k, math.sqrt(mid), dk, args)
+        lo, hi = segment_bounds(k, math.sqrt(mid), dk, args, 2)
         if lo <= hi and mid + 2.0 * dk * hi >= target:
             b = mid
         else:
@@ -438,7 +438,7 @@ def greedy_segments(s, klo, khi, args):
         return y, 0, START
     for k in range(N - 1):
         dk = s[k + 1] - s[k]
-        lo, hi = segment_bounds(k, y[k], dk, args)
+        lo, hi = segment_bounds(k, y[k], dk, args, 2)   # u_lo: the near end; the far end is checked below
         if lo > hi:
             return y, k, KERNEL
         x1 = min(khi[k + 1] ** 2, y[k] * y[k] + 2.0 * dk * hi)
