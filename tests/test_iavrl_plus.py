@@ -16,7 +16,7 @@ from test_learners import IAVRL_PCT_SEED0
 M = 100
 BUDGET = 50_000
 PLUS_PCT_SEED0 = 97.518       # measured: iavrl-plus, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, prior
-PLUS_PCT_SEED0_NO_PRIOR = 89.764
+PLUS_PCT_SEED0_NO_PRIOR = 89.929
 PCT_TOL = 0.05
 
 

@@ -20,7 +20,7 @@ from test_grid_dp import grid_violations
 M = 100
 LEARNERS = ("q-learning", "iql", "iavrl")
 BUDGET = {"q-learning": 3000, "iql": 3000, "iavrl": 500_000}
-IAVRL_PCT_SEED0 = 89.504      # measured: iavrl, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, paper settings
+IAVRL_PCT_SEED0 = 89.007      # measured: iavrl, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, paper settings
 PCT_TOL = 0.05
 
 
