@@ -40,6 +40,7 @@ EVENT_OFFSET = 1e-4             # events are sampled this far (relative to the s
                                 # enough for |qd_j| to leave the friction dead band
 GRID_TAU = 1e-12                # a time sample this close (relative to T) to a segment start is that point
 JUNCTION_TOL = 1e-9             # a grid point this close to a path junction (in s) is the junction
+REVERSAL_QP = 1e-8              # |q'_j| at a grid point below this (and q''_j != 0): a velocity reversal
 
 
 @dataclass
@@ -210,13 +211,18 @@ def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0, grid_sta
         "sdd": (u, u, sdd_t, ev["sdd"]), "q": (qg[:-1], qg[1:], q_t, ev["q"]),
         "qp": (qpg[:-1], qpg[1:], qp_t, ev["qp"]), "qpp": (qppg[:-1], qpp_left[1:], qpp_t, ev["qpp"])}
     a = {k: np.concatenate(v) for k, v in parts.items()}
+    # a grid point at a velocity reversal has q'_j = 0 up to the IK's round-off (about 1e-10 from a
+    # fresh IK): that residue must not pick the friction sign
+    ends = np.isin(a["kind"], (START, END))[:, None]
+    at_reversal = ends & (np.abs(a["qp"]) <= REVERSAL_QP) & (np.abs(a["qpp"]) > QD_DEADBAND)
+    a["qp"] = np.where(at_reversal, 0.0, a["qp"])
     qd = a["qp"] * a["sd"][:, None] + 0.0
     qdd = a["qp"] * a["sdd"][:, None] + a["qpp"] * (a["sd"] ** 2)[:, None]
     # at a velocity reversal (a grid point with q'_j = 0) friction takes the segment's own sign:
     # ahead of a segment start, behind a segment end (as the problem's g and g_left do)
     still = np.abs(a["qp"]) <= QD_DEADBAND
     sign_of_motion = np.where(a["kind"][:, None] == END, -a["qpp"], a["qpp"])
-    direction = np.where(still & np.isin(a["kind"], (START, END))[:, None], sign_of_motion, a["qp"])
+    direction = np.where(still & ends, sign_of_motion, a["qp"])
     tq, lim, tv, vv = _dynamics(robot, a["q"], a["qp"], qd, qdd, torque, friction, direction)
     return Samples(a["t"], a["seg"], a["kind"], a["s"], a["sd"], a["sdd"], a["q"], qd, qdd, tq, lim, tv, vv)
 

@@ -135,9 +135,11 @@ def far_ok(k1, x1, u, args):
 
 
 @njit(cache=True)
-def _far_margin(k, x, dk, u, side, args):
-    """Margin of u at the far end (k+1, x + 2 dk u): hi' - u (side 1) or u - lo' (side -1), with
-    the left coefficients; -inf where the far state itself is infeasible."""
+def _far_margin(k, x, dk, u, args):
+    """Margin of u at the far end (k+1, x + 2 dk u): min(hi' - u, u - lo') with the left
+    coefficients, >= 0 where u holds there; -inf where the far state itself is infeasible. Both
+    ends count for either edge: the far end's lower bound can move faster than u itself (a joint
+    with a small inertia term and a large x-term), and then it bounds u from above."""
     m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     x1 = x + 2.0 * dk * u
     if x1 < 0.0:
@@ -148,18 +150,16 @@ def _far_margin(k, x, dk, u, side, args):
     if lo == math.inf:
         return -math.inf
     tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))
-    if lo > hi + tol:
-        return -math.inf
-    return (hi - u if side > 0 else u - lo) + tol
+    return min(hi - u, u - lo) + tol
 
 
 @njit(cache=True)
-def _far_edge(k, x, dk, a, b, side, args):
+def _far_edge(k, x, dk, a, b, args):
     """The end of the far-feasible set between a feasible u = a and an infeasible u = b (b > a for
-    the upper end, side 1; b < a for the lower end, side -1): Illinois regula falsi on the margin,
-    bisection where it is -inf. Returns a feasible u within round-off of the end."""
-    fa = _far_margin(k, x, dk, a, side, args)
-    fb = _far_margin(k, x, dk, b, side, args)
+    the upper end, b < a for the lower end): Illinois regula falsi on the margin, bisection where
+    it is -inf. Returns a feasible u within round-off of the end."""
+    fa = _far_margin(k, x, dk, a, args)
+    fb = _far_margin(k, x, dk, b, args)
     kept = 0
     for _ in range(FAR_ITER):
         if abs(b - a) <= 4e-16 * (1.0 + abs(a) + abs(b)):
@@ -169,7 +169,7 @@ def _far_edge(k, x, dk, a, b, side, args):
             r = (a * fb - b * fa) / (fb - fa)
             if min(a, b) < r < max(a, b):
                 c = r
-        fc = _far_margin(k, x, dk, c, side, args)
+        fc = _far_margin(k, x, dk, c, args)
         if fc >= 0.0:
             a, fa = c, fc
             if kept == 1:
@@ -214,8 +214,8 @@ def segment_bounds(k, sd, dk, args, need=3):
                 break
         if a != a:
             return math.inf, -math.inf
-    top = hi if (ok_hi or not (need & 2)) else _far_edge(k, x, dk, a, hi, 1.0, args)
-    bot = lo if (ok_lo or not (need & 1)) else _far_edge(k, x, dk, a, lo, -1.0, args)
+    top = hi if (ok_hi or not (need & 2)) else _far_edge(k, x, dk, a, hi, args)
+    bot = lo if (ok_lo or not (need & 1)) else _far_edge(k, x, dk, a, lo, args)
     return bot, top
 
 
