@@ -204,16 +204,27 @@ def main():
               "F": "F. reachability certified: total time (warm, median of 7)"}
     fns = {"A": lambda: part_a(problem, solvers), "B": lambda: part_b(robot, path), "C": part_c, "D": part_d,
            "E": lambda: part_e(problem), "F": lambda: part_f(problem)}
-    frames, parts = [], [header("Executability: constraint schemes and certified refinement")]
+    out = Path(args.out)
+    old = pd.read_csv(out / "certify.csv") if (out / "certify.csv").is_file() else pd.DataFrame({"part": []})
+    frames = [old[~old.part.isin(list(args.parts))]]   # the parts not rerun are kept as they were
     for key in args.parts:
         t0 = time.perf_counter()
         df = fns[key]()
+        df["part seconds"] = round(time.perf_counter() - t0, 1)
         frames.append(df)
-        parts.append(f"## {titles[key]}\n\n({time.perf_counter() - t0:.0f} s)\n\n{table(df.drop(columns=['part']))}\n")
-        out = Path(args.out)
-        write_text(out / "certify.md", "\n".join(parts))
-        write_frame(out / "certify.csv", pd.concat(frames, ignore_index=True))
-    print("\n".join(parts))
+        frame = pd.concat(frames, ignore_index=True)
+        write_frame(out / "certify.csv", frame)
+        write_text(out / "certify.md", render(frame, titles))
+    print(render(pd.concat(frames, ignore_index=True), titles))
+
+
+def render(frame, titles):
+    parts = [header("Executability: constraint schemes and certified refinement")]
+    for key in sorted(set(frame.part)):
+        df = frame[frame.part == key].dropna(axis=1, how="all")
+        secs = df.pop("part seconds").iloc[0] if "part seconds" in df else float("nan")
+        parts.append(f"## {titles[key]}\n\n({secs:.0f} s)\n\n{table(df.drop(columns=['part']).reset_index(drop=True))}\n")
+    return "\n".join(parts)
 
 
 if __name__ == "__main__":

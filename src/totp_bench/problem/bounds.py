@@ -30,6 +30,7 @@ V_TOL = 1e-9      # relative tolerance on the joint speed limit
 # fast-math without the no-inf/no-nan assumptions: the kernels signal infeasibility with inf
 FAST = {"nsz", "arcp", "contract", "afn"}
 FAR_ITER = 80     # root-search steps for an end of the far-end set, at most
+SEARCH_RTOL = 1e-13  # relative width at which a bracketing search stops (T moves by less than that)
 FAR_SCAN = 32     # interior samples when neither end of the near interval holds at the far end
 FAR_RTOL = 1e-12  # slack of the far-end test, relative to the size of its u-interval
 
@@ -162,7 +163,7 @@ def _far_edge(k, x, dk, a, b, args):
     fb = _far_margin(k, x, dk, b, args)
     kept = 0
     for _ in range(FAR_ITER):
-        if abs(b - a) <= 4e-16 * (1.0 + abs(a) + abs(b)):
+        if abs(b - a) <= SEARCH_RTOL * (1.0 + abs(a) + abs(b)):
             break
         c = 0.5 * (a + b)
         if fb != -math.inf and fb < fa:

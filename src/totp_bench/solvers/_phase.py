@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..problem.bounds import segment_bounds, stop_ok
+from ..problem.bounds import SEARCH_RTOL, segment_bounds, stop_ok
 
 BISECT = 60      # steps of a bracketing search (bisection, or Illinois regula falsi) at most
 
@@ -48,7 +48,7 @@ def max_x_reaching(k, dk, target, xmax, args):
     b, fb = xmax, _landing_margin(k, dk, target, xmax, args)
     kept = 0
     for _ in range(BISECT):
-        if b - a <= 4e-16 * (1.0 + b):
+        if b - a <= SEARCH_RTOL * (1.0 + b):
             break
         c = 0.5 * (a + b)
         if fb != -math.inf and fb < fa:
