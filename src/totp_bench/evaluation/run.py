@@ -15,6 +15,7 @@ from .checker import CheckReport, check_solution
 from .metrics import metrics
 
 UNCERTIFIED = "uncertified"   # status of a run whose certification failed (the profile holds at grid points)
+EXECUTABLE_TOL_PCT = 0.5      # the `executable` verdict without --certify: worst violation at most this [%]
 
 SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "grid_m", "seed", "status",
                    "execution_time", "return", "computation_time", "first_success_episode", "converged",
@@ -86,9 +87,6 @@ def summary_row(problem, solver, solution, check, cert=None, initial_points=None
                                        (m.execution_time if solution.ok else "")),
         "initial_points": problem.N if initial_points is None else initial_points,
     }
-
-
-EXECUTABLE_TOL_PCT = 0.5   # the `executable` verdict without --certify: worst violation at most this [%]
 
 
 def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, keep_samples=False) -> RunResult:

@@ -154,6 +154,31 @@ def _far_margin(k, x, dk, u, args):
     return min(hi - u, u - lo) + tol
 
 
+@njit(cache=True, inline="always")
+def illinois_point(a, fa, b, fb):
+    """The next trial point of a bracketing search with margin fa >= 0 at a, fb < 0 (or -inf)
+    at b: the regula falsi point, or the midpoint where it falls outside or fb is -inf."""
+    c = 0.5 * (a + b)
+    if fb != -math.inf and fb < fa:
+        r = (a * fb - b * fa) / (fb - fa)
+        if min(a, b) < r < max(a, b):
+            c = r
+    return c
+
+
+@njit(cache=True, inline="always")
+def illinois_update(a, fa, b, fb, c, fc, kept):
+    """The bracket after trying c: the side it replaces moves; a side kept twice in a row has its
+    margin halved (the Illinois rule, superlinear convergence without a stuck end)."""
+    if fc >= 0.0:
+        if kept == 1:
+            fb *= 0.5
+        return c, fc, b, fb, 1
+    if kept == -1:
+        fa *= 0.5
+    return a, fa, c, fc, -1
+
+
 @njit(cache=True)
 def _far_edge(k, x, dk, a, b, args):
     """The end of the far-feasible set between a feasible u = a and an infeasible u = b (b > a for
@@ -165,22 +190,8 @@ def _far_edge(k, x, dk, a, b, args):
     for _ in range(FAR_ITER):
         if abs(b - a) <= SEARCH_RTOL * (1.0 + abs(a) + abs(b)):
             break
-        c = 0.5 * (a + b)
-        if fb != -math.inf and fb < fa:
-            r = (a * fb - b * fa) / (fb - fa)
-            if min(a, b) < r < max(a, b):
-                c = r
-        fc = _far_margin(k, x, dk, c, args)
-        if fc >= 0.0:
-            a, fa = c, fc
-            if kept == 1:
-                fb *= 0.5
-            kept = 1
-        else:
-            b, fb = c, fc
-            if kept == -1:
-                fa *= 0.5
-            kept = -1
+        c = illinois_point(a, fa, b, fb)
+        a, fa, b, fb, kept = illinois_update(a, fa, b, fb, c, _far_margin(k, x, dk, c, args), kept)
     return a
 
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..problem.bounds import SEARCH_RTOL, segment_bounds, stop_ok
+from ..problem.bounds import SEARCH_RTOL, illinois_point, illinois_update, segment_bounds, stop_ok
 
 BISECT = 60      # steps of a bracketing search (bisection, or Illinois regula falsi) at most
 
@@ -50,22 +50,8 @@ def max_x_reaching(k, dk, target, xmax, args):
     for _ in range(BISECT):
         if b - a <= SEARCH_RTOL * (1.0 + b):
             break
-        c = 0.5 * (a + b)
-        if fb != -math.inf and fb < fa:
-            r = (a * fb - b * fa) / (fb - fa)
-            if a < r < b:
-                c = r
-        fc = _landing_margin(k, dk, target, c, args)
-        if fc >= 0.0:
-            a, fa = c, fc
-            if kept == 1:
-                fb *= 0.5
-            kept = 1
-        else:
-            b, fb = c, fc
-            if kept == -1:
-                fa *= 0.5
-            kept = -1
+        c = illinois_point(a, fa, b, fb)
+        a, fa, b, fb, kept = illinois_update(a, fa, b, fb, c, _landing_margin(k, dk, target, c, args), kept)
     return a
 
 

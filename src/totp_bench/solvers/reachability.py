@@ -503,14 +503,9 @@ class Reachability(Solver):
             return self._backward_failure(problem, kb, code, t1 - t0, time.perf_counter() - t1)
         sd, kf, code, capped, unproven = greedy_forward(problem.s, klo, khi, *tables, tol, problem.kernel_args)
         times = dict(build_time=t1 - t0, solve_time=time.perf_counter() - t1)
-        if kf >= 0:
-            status, why = _REASONS[code]
-            return failed(self.name, problem, status, f"{why} at s = {problem.s[kf]:.6f}", **times)
-        stall = np.nonzero((sd[:-1] == 0.0) & (sd[1:] == 0.0))[0]
-        if stall.size:
-            k = int(stall[0])
-            return failed(self.name, problem, "infeasible", "the path cannot be traversed: the controllable sets "
-                          f"are {{0}} on [s = {problem.s[k]:.6f}, {problem.s[k + 1]:.6f}]", **times)
+        bad = self._forward_failure(problem, sd, kf, code, times)
+        if bad is not None:
+            return bad
         extras = {"controllable_sets": np.stack([klo**2, khi**2], 1), "capped": capped,
                   "unproven_s": problem.s[:-1][unproven]}
         if not unproven.any():
@@ -527,6 +522,16 @@ class Reachability(Solver):
             return self._backward_failure(problem, kb, code, t1 - t0, time.perf_counter() - t1)
         sd, kf, code = greedy_segments(problem.s, klo, khi, args)
         times = dict(build_time=t1 - t0, solve_time=time.perf_counter() - t1)
+        bad = self._forward_failure(problem, sd, kf, code, times)
+        if bad is not None:
+            return bad
+        extras = {"controllable_sets": np.stack([klo**2, khi**2], 1)}
+        return Solution(self.name, problem.s.copy(), sd, "feasible", exact=True, extras=extras,
+                        reason="interpolation scheme: greedy optimality not checked", **times)
+
+    def _forward_failure(self, problem, sd, kf, code, times) -> Solution | None:
+        """The failed Solution of a greedy pass that stopped at kf, or that stands still on a
+        segment (infinite time), else None."""
         if kf >= 0:
             status, why = _REASONS[code]
             return failed(self.name, problem, status, f"{why} at s = {problem.s[kf]:.6f}", **times)
@@ -535,9 +540,7 @@ class Reachability(Solver):
             k = int(stall[0])
             return failed(self.name, problem, "infeasible", "the path cannot be traversed: the controllable sets "
                           f"are {{0}} on [s = {problem.s[k]:.6f}, {problem.s[k + 1]:.6f}]", **times)
-        extras = {"controllable_sets": np.stack([klo**2, khi**2], 1)}
-        return Solution(self.name, problem.s.copy(), sd, "feasible", exact=True, extras=extras,
-                        reason="interpolation scheme: greedy optimality not checked", **times)
+        return None
 
     def _backward_failure(self, problem, k, code, build_time, solve_time) -> Solution:
         at = f"at s = {problem.s[k]:.6f}"
