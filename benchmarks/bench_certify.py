@@ -44,6 +44,14 @@ REPO = Path(__file__).resolve().parents[1]
 ONE_JOINT = REPO / "tests" / "data" / "one_joint"
 
 
+TITLES = {"A": "A. Reference case, every solver, --certify 0.5 at 1 kHz",
+              "B": "B. Either scheme alone, no refinement (reachability)",
+              "C": "C. Other robots and paths, --certify 0.5 (reachability, casadi)",
+              "D": "D. One-joint closed form (T = 2 sqrt(L I / tau))",
+              "E": "E. Ignoring the motor curve: each torque mode checked against the true speed-dependent limits",
+              "F": "F. reachability certified: total time (warm, median of 7)"}
+
+
 def warm(name, problem):
     """One solve on a head of the problem: the timed runs exclude numba's one-off loading."""
     try:
@@ -191,39 +199,51 @@ def main():
     ap.add_argument("--out", default="results/certify")
     ap.add_argument("--quick", action="store_true", help="skip the slow learners (q-learning, iql, iavrl)")
     ap.add_argument("--parts", default="ABCDEF")
+    ap.add_argument("--solvers", default=None, help="part A: only these solvers (comma-separated); their rows are replaced")
     args = ap.parse_args()
     robot = load_robot("gsk_rb03a1")
     path = load_scenario_path(robot, None)
     problem = build(Scenario(), robot=robot, path=path)
     solvers = [s for s in SOLVERS if not (args.quick and s in SLOW_LEARNERS)]
-    titles = {"A": "A. Reference case, every solver, --certify 0.5 at 1 kHz",
-              "B": "B. Either scheme alone, no refinement (reachability)",
-              "C": "C. Other robots and paths, --certify 0.5 (reachability, casadi)",
-              "D": "D. One-joint closed form (T = 2 sqrt(L I / tau))",
-              "E": "E. Ignoring the motor curve: each torque mode checked against the true speed-dependent limits",
-              "F": "F. reachability certified: total time (warm, median of 7)"}
+    only = args.solvers.split(",") if args.solvers else None
+    if only:
+        solvers = [s for s in solvers if s in only]
     fns = {"A": lambda: part_a(problem, solvers), "B": lambda: part_b(robot, path), "C": part_c, "D": part_d,
            "E": lambda: part_e(problem), "F": lambda: part_f(problem)}
     out = Path(args.out)
     old = pd.read_csv(out / "certify.csv") if (out / "certify.csv").is_file() else pd.DataFrame({"part": []})
-    frames = [old[~old.part.isin(list(args.parts))]]   # the parts not rerun are kept as they were
+    rerun = old.part.isin(list(args.parts))
+    if only and "solver" in old:   # part A for some solvers: the other rows stay
+        rerun &= ~((old.part == "A") & ~old.solver.isin(only))
+    frames = [old[~rerun]]   # the rows not rerun are kept as they were
     for key in args.parts:
         t0 = time.perf_counter()
         df = fns[key]()
         df["part seconds"] = round(time.perf_counter() - t0, 1)
+        if only and key == "A" and "part seconds" in frames[0]:
+            df["part seconds"] = frames[0].loc[frames[0].part == "A", "part seconds"].max()
         frames.append(df)
         frame = pd.concat(frames, ignore_index=True)
         write_frame(out / "certify.csv", frame)
-        write_text(out / "certify.md", render(frame, titles))
-    print(render(pd.concat(frames, ignore_index=True), titles))
+        write_text(out / "certify.md", render(frame, TITLES))
+    print(render(pd.concat(frames, ignore_index=True), TITLES))
 
 
-def render(frame, titles):
+def render(frame, titles=None):
     parts = [header("Executability: constraint schemes and certified refinement")]
     for key in sorted(set(frame.part)):
         df = frame[frame.part == key].dropna(axis=1, how="all")
+        if key == "A":   # solver order, collocation first (rows rerun for some solvers come last)
+            df = df.assign(_o=[(sc != "collocation", SOLVERS.index(s)) for sc, s in zip(df.scheme, df.solver)])
+            df = df.sort_values("_o").drop(columns="_o")
+        for col in df.columns:   # counts read back from the csv as floats
+            v = df[col]
+            if v.dtype.kind == "f" and v.notna().any() and np.all(v.dropna() == np.round(v.dropna())) \
+                    and col in ("rounds", "points", "final points", "max rounds"):
+                df[col] = v.astype("Int64")
         secs = df.pop("part seconds").iloc[0] if "part seconds" in df else float("nan")
-        parts.append(f"## {titles[key]}\n\n({secs:.0f} s)\n\n{table(df.drop(columns=['part']).reset_index(drop=True))}\n")
+        took = f"({secs:.0f} s)\n\n" if secs == secs else ""
+        parts.append(f"## {(titles or TITLES)[key]}\n\n{took}{table(df.drop(columns=['part']).reset_index(drop=True))}\n")
     return "\n".join(parts)
 
 

@@ -217,3 +217,14 @@ def test_compare_sweeps_both_schemes_with_certification(tmp_path):
     assert df.certified.all() and (df.certify_tolerance_pct == 0.5).all()
     report = (out / "report.md").read_text()
     assert "interpolation" in report and "certified" in report and "certify 0.5 %" in report
+
+
+def test_casadi_starts_from_a_profile_on_other_points(n150):
+    """Certified refinement hands casadi the previous round's profile (fewer points)."""
+    p = n150["collocation"]
+    cold = make_solver("casadi").solve(p)
+    coarse = make_solver("reachability").solve(p)
+    keep = np.r_[0:p.N:2, p.N - 1]
+    warm = make_solver("casadi").solve(p, warm=(coarse.s[keep], coarse.sd[keep]))
+    assert warm.status == "optimal" and warm.extras["warm_start"].startswith("given profile")
+    assert abs(T(warm) / T(cold) - 1) < 1e-6

@@ -18,9 +18,11 @@ Path junctions are grid points of every discretisation, so no segment straddles 
 Learners (grid solvers): each round is a new grid (more points, the same M levels), so the
 learner starts again from scratch on it, with the same seed; its episodes, first success and
 convergence are those of the last round, and its computation time is the sum over the rounds.
-No solver is warm-started from the previous round: the profiles live on other points, and a
-solve is cheap next to the check for every direct method (casadi warm-starts itself from scp
-every round, as without refinement).
+Warm starts: a solver with warm_startable (casadi) gets the previous round's profile, x = sd^2
+interpolated linearly onto the new points, as its initial point (IPOPT needs no feasible start;
+if its point fails, casadi falls back to its own scp warm start). The others solve each round
+anew: the integration-type solvers take milliseconds, and the convex ones need a feasible start
+that an interpolated profile is not.
 
 The computation time of a certified run is the wall-clock time of the whole loop: every solve,
 every rebuild and every check."""
@@ -72,15 +74,16 @@ def split_points(s, segment_pct, tol_pct, scheme):
 
 
 def certify(problem, solve, tol_pct, rate=1000.0, max_rounds=10):
-    """Run the loop; `solve(problem) -> Solution` never raises (run.solve_safely). Returns (the
-    last Solution, its problem, its CheckReport or None, the Certification)."""
+    """Run the loop; `solve(problem, warm) -> Solution` never raises (run.solve_safely); warm is
+    None in round 1, then the previous round's (s, sd). Returns (the last Solution, its problem,
+    its CheckReport or None, the Certification)."""
     if not (tol_pct > 0 and np.isfinite(tol_pct)):
         raise ValueError(f"the certification tolerance must be a positive percentage, got {tol_pct}")
     cert = Certification(float(tol_pct), float(rate), int(max_rounds))
-    sol, rep = None, None
+    sol, rep, warm = None, None, None
     for r in range(1, int(max_rounds) + 1):
         t0 = time.perf_counter()
-        sol = solve(problem)
+        sol = solve(problem, warm)
         t1 = time.perf_counter()
         entry = {"round": r, "points": problem.N, "status": sol.status, "solve_time": sol.computation_time,
                  "wall_solve": t1 - t0}
@@ -100,6 +103,7 @@ def certify(problem, solve, tol_pct, rate=1000.0, max_rounds=10):
         if r == max_rounds:
             break
         t2 = time.perf_counter()
+        warm = (sol.s, sol.sd)
         new = split_points(problem.s, rep.segment_pct, tol_pct, problem.scheme)
         problem = problem.with_points(refined(problem.path, problem.disc, new))
         entry["rebuild_time"] = time.perf_counter() - t2

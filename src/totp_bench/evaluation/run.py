@@ -37,10 +37,13 @@ class RunResult:
     certification: Certification | None = None
 
 
-def solve_safely(solver, problem) -> Solution:
-    """A solver that raises becomes a failed Solution with the reason (sweeps go on)."""
+def solve_safely(solver, problem, warm=None) -> Solution:
+    """A solver that raises becomes a failed Solution with the reason (sweeps go on). `warm`
+    (s, sd) is passed to the solvers that take a warm start."""
     t0 = time.perf_counter()
     try:
+        if warm is not None and solver.warm_startable:
+            return solver.solve(problem, warm=warm)
         return solver.solve(problem)
     except TotpError as exc:
         reason = str(exc)
@@ -95,7 +98,8 @@ def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, k
     if certify is not None:
         n0 = problem.N
         t0 = time.perf_counter()
-        sol, problem, rep, cert = certify_loop(problem, lambda p: solve_safely(solver, p), certify, rate, max_rounds)
+        sol, problem, rep, cert = certify_loop(problem, lambda p, w: solve_safely(solver, p, w), certify, rate,
+                                               max_rounds)
         total = time.perf_counter() - t0
         if sol.ok:
             if keep_samples:  # the controller-rate samples of the final profile

@@ -85,10 +85,14 @@ class Solver(ABC):
             return False
         return True
 
+    warm_startable: bool = False   # solve() takes warm=(s, sd), a profile on other points
+
     @abstractmethod
     def solve(self, problem) -> Solution:
         """Solve the DiscreteProblem; never raise for an infeasible or failed solve: return a
-        Solution with that status and the reason."""
+        Solution with that status and the reason. A solver with warm_startable = True also
+        accepts solve(problem, warm=(s, sd)): a profile (for example the previous round of
+        certified refinement, on fewer points) to start from."""
 
 
 REGISTRY: dict[str, type] = {}

@@ -36,6 +36,9 @@ from .socp import Rows, make_feasible, rest_infeasibility, row_blocks
 WARM_STARTS = ("scp", "socp", "none")
 IPOPT_STATUS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "feasible"}
 _NLPS: dict = {}
+# IPOPT from a nearby profile: start close to the central path, not at the default mu = 0.1
+WARM_IPOPT = {"ipopt.mu_init": 1e-5, "ipopt.warm_start_init_point": "yes", "ipopt.bound_push": 1e-8,
+              "ipopt.bound_frac": 1e-8}
 
 
 def solution_status(ipopt_status: str) -> str | None:
@@ -125,9 +128,17 @@ class Casadi(Solver):
     summary = "nonconvex NLP in (sd, u) with the exact rows, CasADi + IPOPT, warm-started from scp"
     capabilities = Capabilities(viscous_friction=True, speed_dependent_torque=True)
     Settings = CasadiSettings
+    warm_startable = True
 
-    def solve(self, problem) -> Solution:
+    def solve(self, problem, warm=None) -> Solution:
+        """warm = (s, sd): a profile on other points (the previous round of certified refinement)
+        to start IPOPT from, interpolated in x = sd^2; if IPOPT's point from there is not usable,
+        the solve goes on from the usual warm start (`warm_start` setting)."""
         st = self.settings
+        if warm is not None:
+            sol = self.solve_from(problem, warm)
+            if sol is not None:
+                return sol
         if st.warm_start not in WARM_STARTS:
             return failed(self.name, problem, "failed",
                           f"unknown warm_start {st.warm_start!r}; use one of {', '.join(WARM_STARTS)}")
@@ -158,6 +169,36 @@ class Casadi(Solver):
         sol = self.result(problem, rows, ipopt_status, y, warm, extras)
         sol.build_time, sol.solve_time = t_built - t_start, t_solved - t_built
         return sol
+
+    def solve_from(self, problem, warm) -> Solution | None:
+        """IPOPT from the given profile; None when the result is not a usable, feasible point."""
+        t_start = time.perf_counter()
+        if rest_infeasibility(problem, self.name) is not None:
+            return None
+        try:
+            rows = Rows.from_problem(problem)
+        except ProblemError:
+            return None
+        s_w, sd_w = (np.asarray(a, float) for a in warm)
+        y0 = np.sqrt(np.maximum(np.interp(problem.s, s_w, sd_w**2), 0.0))
+        y0[0] = y0[-1] = 0.0
+        y0 = np.minimum(y0, rows.sd_max)
+        solver, cached = nlp_solver(problem.N, rows.shape[1], {**_ipopt_options(self.settings), **WARM_IPOPT})
+        t_built = time.perf_counter()
+        ipopt_status, y, iters = self.run_ipopt(solver, rows, y0)
+        status = solution_status(ipopt_status)
+        if status is None or y is None:
+            return None
+        rep = make_feasible(rows, y, self.settings.feas_tol)
+        if rep.sd is None:
+            return None
+        extras = {"ipopt_status": ipopt_status, "ipopt_iterations": iters, "compiled_from_cache": cached,
+                  "warm_start": "given profile (previous refinement round)", "max_row_violation": rep.violation,
+                  "shrink": rep.shrink, "graph_time": t_built - t_start}
+        if status == "optimal":
+            extras["optimality"] = "local optimum (IPOPT Solve_Succeeded)"
+        return Solution(self.name, problem.s.copy(), rep.sd, status, exact=True, extras=extras,
+                        build_time=t_built - t_start, solve_time=time.perf_counter() - t_built)
 
     def warm_start(self, problem) -> Solution | None:
         if self.settings.warm_start == "none":
