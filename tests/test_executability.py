@@ -197,6 +197,20 @@ def test_run_prints_the_verdict_when_not_executable(tmp_path, capsys):
     assert rc == 0
     line = next(l for l in text.splitlines() if "executable at 1 kHz" in l)
     assert ": no (joint " in line and "exceeds its" in line and "use --certify 0.5" in line
+    assert not pd.read_csv(tmp_path / "summary.csv").executable[0]          # the same verdict in the file
+    rc = main(["run", "--solver", "ni-like", "--points", "250", "--scheme", "interpolation", "--out", str(tmp_path)])
+    text = capsys.readouterr().out
+    assert rc == 0 and "executable at 1 kHz: yes" in text and pd.read_csv(tmp_path / "summary.csv").executable[0]
+
+
+def test_a_controller_file_at_another_rate_reads_back_as_samples(tmp_path, capsys):
+    out = tmp_path / "r300"
+    assert main(["run", "--solver", "reachability", "--points", "60", "--scheme", "interpolation", "--rate", "300",
+                 "--certify", "0.5",
+                 "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["check", str(out / "trajectory_300hz.csv"), "--tolerance", "0.5"]) == 0
+    assert "controller samples at 300 Hz" in capsys.readouterr().out
 
 
 def test_bad_executability_flags_are_clean_errors(tmp_path, capsys):
@@ -219,12 +233,32 @@ def test_compare_sweeps_both_schemes_with_certification(tmp_path):
     assert "interpolation" in report and "certified" in report and "certify 0.5 %" in report
 
 
-def test_casadi_starts_from_a_profile_on_other_points(n150):
+@pytest.mark.parametrize("scheme", ["collocation", "interpolation"])
+def test_casadi_starts_from_a_profile_on_other_points(n150, scheme):
     """Certified refinement hands casadi the previous round's profile (fewer points)."""
-    p = n150["collocation"]
+    p = n150[scheme]
     cold = make_solver("casadi").solve(p)
     coarse = make_solver("reachability").solve(p)
     keep = np.r_[0:p.N:2, p.N - 1]
     warm = make_solver("casadi").solve(p, warm=(coarse.s[keep], coarse.sd[keep]))
     assert warm.status == "optimal" and warm.extras["warm_start"].startswith("given profile")
     assert abs(T(warm) / T(cold) - 1) < 1e-6
+
+
+def test_a_later_failing_round_keeps_the_last_checked_profile(n150):
+    """Round 2 fails: the run ends uncertified with round 1's profile and the loop's whole time."""
+    from totp_bench.solvers.reachability import Reachability
+    import time as _time
+
+    class FailsOnRefinedPoints(Reachability):
+        def solve(self, problem):
+            _time.sleep(0.05)
+            if problem.N > 150:
+                return make_solver("casadi", {"warm_start": "bogus"}).solve(problem)   # a failed Solution
+            return super().solve(problem)
+
+    res = run(n150["collocation"], FailsOnRefinedPoints(), certify=TOL)
+    assert res.certification.n_rounds == 2 and not res.certification.certified
+    assert res.solution.status == "uncertified" and res.problem.N == 150
+    assert "round 2" in res.solution.reason and res.row["final_points"] == 150
+    assert res.row["computation_time"] >= 0.1 and np.isfinite(res.row["execution_time"])

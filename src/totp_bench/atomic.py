@@ -34,8 +34,8 @@ def write_text(path, text: str):
 
 
 def write_frame(path, frame, exact_columns=()):
-    """CSV with 10 significant digits; `exact_columns` (s and sd of a trajectory, which a check
-    re-integrates) with 17, so that they read back bit for bit."""
+    """CSV with 10 significant digits; `exact_columns` (t, s and sd of a trajectory, which a check
+    re-integrates or tests for uniform spacing) with 17, so that they read back bit for bit."""
     frame = frame.copy() if exact_columns else frame
     for col in exact_columns:
         frame[col] = [repr(float(v)) for v in frame[col]]

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import TotpError
 from ..problem.discretize import refined
 from ..problem.profile import execution_time
 from .checker import check_solution
@@ -80,35 +81,51 @@ def certify(problem, solve, tol_pct, rate=1000.0, max_rounds=10):
     if not (tol_pct > 0 and np.isfinite(tol_pct)):
         raise ValueError(f"the certification tolerance must be a positive percentage, got {tol_pct}")
     cert = Certification(float(tol_pct), float(rate), int(max_rounds))
-    sol, rep, warm = None, None, None
+    sol, rep, warm, last = None, None, None, None
     for r in range(1, int(max_rounds) + 1):
         t0 = time.perf_counter()
         sol = solve(problem, warm)
         t1 = time.perf_counter()
-        entry = {"round": r, "points": problem.N, "status": sol.status, "solve_time": sol.computation_time,
-                 "wall_solve": t1 - t0}
+        entry = {"round": r, "points": problem.N, "status": sol.status, "solve_time": sol.solve_time,
+                 "solver_build_time": sol.build_time, "wall_solve": t1 - t0}
+        cert.rounds.append(entry)
         if not sol.ok:
-            cert.rounds.append(entry)
             cert.reason = f"round {r} ({problem.N} points): the solver returned {sol.status}: {sol.reason}"
-            return sol, problem, None, cert
+            return _stop(sol, problem, last, cert)
         T = execution_time(sol.s, sol.sd)
         if r == 1:
             cert.execution_time_uncertified = T
-        rep = check_solution(problem, sol, rate=rate)
+        try:
+            rep = check_solution(problem, sol, rate=rate)
+        except TotpError as exc:   # e.g. more samples than the checker takes
+            cert.reason = f"round {r} ({problem.N} points): the check failed: {exc}"
+            return _stop(sol, problem, last, cert)
         entry.update(T=T, max_pct=rep.max_any_pct, worst=rep.worst, check_time=time.perf_counter() - t1)
-        cert.rounds.append(entry)
         if rep.max_any_pct <= tol_pct:
             cert.certified = True
             return sol, problem, rep, cert
+        last = (sol, problem, rep)
         if r == max_rounds:
             break
         t2 = time.perf_counter()
         warm = (sol.s, sol.sd)
-        new = split_points(problem.s, rep.segment_pct, tol_pct, problem.scheme)
-        problem = problem.with_points(refined(problem.path, problem.disc, new))
+        try:
+            new = split_points(problem.s, rep.segment_pct, tol_pct, problem.scheme)
+            problem = problem.with_points(refined(problem.path, problem.disc, new))
+        except TotpError as exc:   # e.g. the IK meets a singularity at a new point
+            cert.reason = f"round {r}: the refined points cannot be built: {exc}"
+            return _stop(None, problem, last, cert)
         entry["rebuild_time"] = time.perf_counter() - t2
     w = rep.worst
     cert.reason = (f"not certified at {rate:g} Hz within {tol_pct:g} % after {cert.n_rounds} round(s) "
                    f"({problem.N} points): joint {w['joint']} exceeds its {w['what']} limit by {w['pct']:.3g} % "
                    f"at t = {w['t']:.4f} s (segment {w['segment']})")
     return sol, problem, rep, cert
+
+
+def _stop(sol, problem, last, cert):
+    """The result of a loop that cannot go on: the last checked profile of an earlier round (its
+    grid-feasible profile, not certified), else the failed Solution itself."""
+    if last is not None:
+        return last[0], last[1], last[2], cert
+    return sol, problem, None, cert

@@ -41,6 +41,7 @@ EVENT_OFFSET = 1e-4             # events are sampled this far (relative to the s
 GRID_TAU = 1e-12                # a time sample this close (relative to T) to a segment start is that point
 JUNCTION_TOL = 1e-9             # a grid point this close to a path junction (in s) is the junction
 REVERSAL_QP = 1e-8              # |q'_j| at a grid point below this (and q''_j != 0): a velocity reversal
+EXECUTABLE_TOL_PCT = 0.5        # the executable verdict without a certification tolerance [% of the limit]
 
 
 @dataclass
@@ -92,16 +93,21 @@ class CheckReport:
     def max_grid_violation_pct(self) -> float:
         return float(max(self.grid_torque_pct.max(initial=0.0), self.grid_speed_pct.max(initial=0.0)))
 
+    def executable(self, tol_pct: float | None = None) -> bool:
+        """Worst torque or speed violation anywhere within tol_pct (default EXECUTABLE_TOL_PCT)."""
+        return self.max_any_pct <= (EXECUTABLE_TOL_PCT if tol_pct is None else tol_pct)
+
     def verdict(self, tol_pct: float | None = None) -> str:
-        """One line: is the trajectory executable at the checked rate (within tol_pct)?"""
+        """One line: is the trajectory executable at the checked rate (within tol_pct, default
+        EXECUTABLE_TOL_PCT: the same test as the `executable` column)?"""
         hz = f"{self.rate / 1000:g} kHz" if self.rate >= 1000 else f"{self.rate:g} Hz"
-        tol = 0.0 if tol_pct is None else tol_pct
+        tol = EXECUTABLE_TOL_PCT if tol_pct is None else tol_pct
         w = self.worst
-        if self.max_any_pct <= tol:
+        if self.executable(tol):
             within = f"within {tol:g} % of every limit" if tol > 0 else "every limit held"
             return f"executable at {hz}: yes ({within}; worst {self.max_any_pct:.3g} %)"
         what = "its torque limit" if w["what"] == "torque" else "its speed limit"
-        hint = "" if tol_pct is not None else "; use --certify 0.5"
+        hint = "" if tol_pct is not None else f"; use --certify {EXECUTABLE_TOL_PCT:g}"
         return (f"executable at {hz}: no (joint {w['joint']} exceeds {what} by {w['pct']:.3g} % at "
                 f"t = {w['t']:.3f} s, segment {w['segment']}{hint})")
 

@@ -15,7 +15,6 @@ from .checker import CheckReport, check_solution
 from .metrics import metrics
 
 UNCERTIFIED = "uncertified"   # status of a run whose certification failed (the profile holds at grid points)
-EXECUTABLE_TOL_PCT = 0.5      # the `executable` verdict without --certify: worst violation at most this [%]
 
 SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "grid_m", "seed", "status",
                    "execution_time", "return", "computation_time", "first_success_episode", "converged",
@@ -80,8 +79,7 @@ def summary_row(problem, solver, solution, check, cert=None, initial_points=None
         "exact": solution.exact, "build_time": solution.build_time, "solve_time": solution.solve_time,
         "discretisation": problem.disc.kind, "reason": solution.reason,
         "scheme": problem.scheme, "check_rate_hz": check.rate if check else "",
-        "executable": (check.max_any_pct <= (EXECUTABLE_TOL_PCT if verdict_tol is None else verdict_tol))
-        if check else "",
+        "executable": check.executable(verdict_tol) if check else "",
         "certified": cert.certified if cert else "",
         "certify_tolerance_pct": cert.tolerance_pct if cert else "",
         "certify_rounds": cert.n_rounds if cert else "",
@@ -101,14 +99,14 @@ def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, k
         sol, problem, rep, cert = certify_loop(problem, lambda p, w: solve_safely(solver, p, w), certify, rate,
                                                max_rounds)
         total = time.perf_counter() - t0
+        # computation time = the whole loop: solve_time sums the solver's solve time of every round,
+        # build_time the rest (the solvers' set-up, rebuilding the problem on new points, the checks)
+        sol.solve_time = sum(r["solve_time"] for r in cert.rounds)
+        sol.build_time = max(total - sol.solve_time, 0.0)
+        sol.extras["certification"] = cert.as_dict()
         if sol.ok:
             if keep_samples:  # the controller-rate samples of the final profile
                 rep = check_solution(problem, sol, rate=rate, keep_samples=True)
-            # computation time = the whole loop: solve_time sums the solver's time of every round,
-            # build_time the rest (rebuilding the problem on new points, the checks)
-            sol.solve_time = sum(r["solve_time"] for r in cert.rounds)
-            sol.build_time = max(total - sol.solve_time, 0.0)
-            sol.extras["certification"] = cert.as_dict()
             if not cert.certified:
                 sol.status = UNCERTIFIED
                 sol.reason = cert.reason + (f"; {sol.reason}" if sol.reason else "")

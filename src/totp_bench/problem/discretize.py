@@ -137,8 +137,8 @@ def velocity_reversals(path, s, q, qp, qpp):
         hi, fhi = np.where(left, hi, x), np.where(left, fhi, fx)
         side = np.where(left, 1.0, -1.0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            x = np.where(fhi != flo, lo - flo * (hi - lo) / (fhi - flo), 0.5 * (lo + hi))
-        x = np.where(done, x, np.clip(x, lo, hi))
+            nxt = np.where(fhi != flo, lo - flo * (hi - lo) / (fhi - flo), 0.5 * (lo + hi))
+        x = np.where(done, x, np.clip(nxt, lo, hi))   # a located root stays where it was found
     out = np.sort(x)
     keep = np.concatenate([[True], np.diff(out) > MERGE_TOL])
     return out[keep]

@@ -100,7 +100,7 @@ def write_run(outdir, result, scenario: dict | None = None):
             (outdir / stale).unlink()
     written = []
     for name, frame in files.items():
-        write_frame(outdir / name, frame, exact_columns=("s", "sd") if name.startswith("trajectory") else ())
+        write_frame(outdir / name, frame, exact_columns=("t", "s", "sd") if name.startswith("trajectory") else ())
         written.append(outdir / name)
     for name, text in texts.items():
         write_text(outdir / name, text)

@@ -183,7 +183,8 @@ class Casadi(Solver):
         y0 = np.sqrt(np.maximum(np.interp(problem.s, s_w, sd_w**2), 0.0))
         y0[0] = y0[-1] = 0.0
         y0 = np.minimum(y0, rows.sd_max)
-        solver, cached = nlp_solver(problem.N, rows.shape[1], {**_ipopt_options(self.settings), **WARM_IPOPT})
+        solver, cached = nlp_solver(problem.N, rows.shape[1], {**_ipopt_options(self.settings), **WARM_IPOPT},
+                                    rows.scheme)
         t_built = time.perf_counter()
         ipopt_status, y, iters = self.run_ipopt(solver, rows, y0)
         status = solution_status(ipopt_status)
