@@ -41,6 +41,18 @@ SOLVERS = ("ni-like", "reachability", "toppra", "socp", "scp", "casadi", "nigm",
            "q-learning", "iql", "iavrl")
 SLOW_LEARNERS = ("q-learning", "iql", "iavrl")
 REPO = Path(__file__).resolve().parents[1]
+
+
+def _commit():
+    import subprocess
+    try:
+        out = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+        return out.stdout.strip() or "unknown"
+    except OSError:
+        return "unknown"
+
+
+COMMIT = _commit()   # every row says which code made it (rows of parts not rerun are kept)
 ONE_JOINT = REPO / "tests" / "data" / "one_joint"
 
 
@@ -74,11 +86,13 @@ def certified_row(res, part, label, **extra):
     T0 = c.execution_time_uncertified if c else float("nan")
     return {"part": part, "case": label, "solver": r["solver"], "scheme": r["scheme"], "status": r["status"],
             "certified": c.certified if c else "", "rounds": c.n_rounds if c else "", "points": r["initial_points"],
-            "final points": r["final_points"], "T uncertified [s]": T0, "T [s]": T,
+            "final points": r["final_points"], "T uncertified [s]": T0,
+            "violation before [%]": c.rounds[0].get("max_pct", float("nan")) if (c and c.rounds) else float("nan"),
+            "T [s]": T,
             "price [% of T]": 100 * (T / T0 - 1) if T == T and T0 == T0 else float("nan"),
             "max violation 1 kHz [%]": res.check.max_any_pct if res.check else float("nan"),
             "max violation 5 kHz [%]": recheck(res, 5000.0),
-            "computation time [s]": r["computation_time"], "reason": r["reason"][:120], **extra}
+            "computation time [s]": r["computation_time"], "reason": r["reason"][:120], "commit": COMMIT, **extra}
 
 
 def part_a(problem, solvers):
@@ -106,7 +120,7 @@ def part_b(robot, path):
             sol = make_solver("reachability").solve(p)
             r1 = check_solution(p, sol)
             r5 = check_solution(p, sol, rate=5000.0)
-            rows.append({"part": "B", "discretisation": f"{n} {disc}", "scheme": scheme,
+            rows.append({"part": "B", "commit": COMMIT, "discretisation": f"{n} {disc}", "scheme": scheme,
                          "T [s]": execution_time(sol.s, sol.sd), "at grid points [%]": r1.max_grid_violation_pct,
                          "max violation 1 kHz [%]": r1.max_any_pct, "max violation 5 kHz [%]": r5.max_any_pct,
                          "worst": f"joint {r1.worst['joint']} {r1.worst['what']}, t = {r1.worst['t']:.4f} s"})
@@ -138,7 +152,7 @@ def part_d():
         for name in ("reachability", "ni-like", "toppra", "socp", "casadi"):
             sol = make_solver(name).solve(p.variant(scheme=scheme))
             T = execution_time(sol.s, sol.sd)
-            rows.append({"part": "D", "scheme": scheme, "solver": name, "T [s]": T, "analytic [s]": exact,
+            rows.append({"part": "D", "commit": COMMIT, "scheme": scheme, "solver": name, "T [s]": T, "analytic [s]": exact,
                          "relative error": T / exact - 1})
     return pd.DataFrame(rows)
 
@@ -151,7 +165,7 @@ def part_e(problem):
             res = run(p, make_solver("reachability"), certify=certify)
             sol, q = res.solution, res.problem
             true = check_profile(q.robot, q.path, sol.s, sol.sd, "speed-dependent", q.friction, scheme=scheme)
-            rows.append({"part": "E", "torque mode solved": torque, "scheme": scheme,
+            rows.append({"part": "E", "commit": COMMIT, "torque mode solved": torque, "scheme": scheme,
                          "certified (own limits)": "no refinement" if certify is None else res.row["certified"],
                          "points": q.N, "T [s]": res.row["execution_time"],
                          "true limits, at grid points [%]": true.max_grid_violation_pct,
@@ -175,7 +189,7 @@ def part_f(problem, repeat=7):
             res = run(p, make_solver("reachability"), certify=TOL)
             times.append(time.perf_counter() - t0)
         c = res.certification
-        rows.append({"part": "F", "scheme": scheme, "rounds": c.n_rounds, "final points": res.problem.N,
+        rows.append({"part": "F", "commit": COMMIT, "scheme": scheme, "rounds": c.n_rounds, "final points": res.problem.N,
                      "total [ms] (median)": 1000 * statistics.median(times), "min [ms]": 1000 * min(times),
                      "solves [ms]": 1000 * sum(r["wall_solve"] for r in c.rounds),
                      "checks [ms]": 1000 * sum(r.get("check_time", 0.0) for r in c.rounds),
