@@ -54,6 +54,30 @@ def test_solver_on_the_small_reference_problem(name, small_problem, exact_T):
     assert sol.build_time >= 0 and sol.solve_time >= 0
 
 
+@pytest.fixture(scope="module")
+def small_interp(small_problem):
+    return small_problem.variant(scheme="interpolation")
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_solver_under_the_interpolation_scheme_holds_both_ends(name, small_interp):
+    """Every solver solves the interpolation scheme: each segment's rows hold at both of its ends
+    with its own acceleration (the far end with the coefficients of the segment arriving)."""
+    sol = solve_safely(quick_solver(name), small_interp)
+    assert sol.ok, sol.reason
+    sd = sol.sd
+    x = sd * sd
+    u = np.diff(x) / (2.0 * np.diff(small_interp.s))
+    A, B, G, D, _ = small_interp.rows(side="ahead")
+    near = A[:-1] * u[:, None] + B[:-1] * x[:-1, None] + G[:-1] * sd[:-1, None] + D[:-1]
+    A, B, G, D, _ = small_interp.rows(side="behind")
+    far = A[1:] * u[:, None] + B[1:] * x[1:, None] + G[1:] * sd[1:, None] + D[1:]
+    assert near.max() <= 1e-6 and far.max() <= 1e-6, (near.max(), far.max())
+    rep = check_profile(small_interp.robot, small_interp.path, sol.s, sd, small_interp.torque,
+                        small_interp.friction, scheme="interpolation")
+    assert rep.max_grid_violation_pct < 1e-4
+
+
 @pytest.mark.parametrize("name", sorted(REGISTRY))
 def test_solver_reports_infeasible_input(name, small_problem):
     bad = scaled_limits(small_problem, 0.05)
