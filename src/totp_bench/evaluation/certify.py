@@ -74,10 +74,11 @@ def split_points(s, segment_pct, tol_pct, scheme):
     return np.concatenate(new) if new else np.zeros(0)
 
 
-def certify(problem, solve, tol_pct, rate=1000.0, max_rounds=10):
+def certify(problem, solve, tol_pct, rate=1000.0, max_rounds=10, keep_samples=False):
     """Run the loop; `solve(problem, warm) -> Solution` never raises (run.solve_safely); warm is
     None in round 1, then the previous round's (s, sd). Returns (the last Solution, its problem,
-    its CheckReport or None, the Certification)."""
+    its CheckReport or None, the Certification); keep_samples keeps the controller-rate samples
+    in the reports (check_solution)."""
     if not (tol_pct > 0 and np.isfinite(tol_pct)):
         raise ValueError(f"the certification tolerance must be a positive percentage, got {tol_pct}")
     cert = Certification(float(tol_pct), float(rate), int(max_rounds))
@@ -96,7 +97,7 @@ def certify(problem, solve, tol_pct, rate=1000.0, max_rounds=10):
         if r == 1:
             cert.execution_time_uncertified = T
         try:
-            rep = check_solution(problem, sol, rate=rate)
+            rep = check_solution(problem, sol, rate=rate, keep_samples=keep_samples)
         except TotpError as exc:   # e.g. more samples than the checker takes
             cert.reason = f"round {r} ({problem.N} points): the check failed: {exc}"
             return _stop(sol, problem, last, cert)

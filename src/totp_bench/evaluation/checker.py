@@ -9,7 +9,7 @@ speed, and the speed with the joint speed limit.
 
 Coulomb friction jumps where a joint's velocity changes sign inside a segment (q'_j = 0 between
 two points): the torque is discontinuous there, and a sample grid at any rate can step over the
-jump. Every such event is located (secant steps on q'_j along the exact path) and sampled just
+jump. Every such event is located (regula falsi on q'_j along the exact path) and sampled just
 before and just after it, so a violation there is never missed by sampling luck.
 
 "At grid points" are the samples where the scheme imposes the limits: the start of every segment
@@ -31,11 +31,11 @@ import numpy as np
 
 from ..errors import ProblemError
 from ..model.robot import QD_DEADBAND
+from ..problem.discretize import velocity_reversals, with_left
 from .metrics import segment_times
 
 MAX_SAMPLES = 2_000_000
 START, INNER, END, EVENT = 0, 1, 2, 3   # sample kinds: segment start, time sample, segment end, friction event
-EVENT_SECANT = 4                # secant steps locating a sign change of q'_j inside a segment
 EVENT_OFFSET = 1e-4             # events are sampled this far (relative to the segment) on either side,
                                 # enough for |qd_j| to leave the friction dead band
 GRID_TAU = 1e-12                # a time sample this close (relative to T) to a segment start is that point
@@ -196,11 +196,7 @@ def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0, grid_sta
         qg, qpg, qppg = (np.asarray(a, float) for a in grid_states)
     else:
         qg, qpg, qppg = path.evaluate(s)
-    qpp_left = qppg.copy()
-    if b.size:
-        hit = np.nonzero(np.min(np.abs(s[:, None] - b[None, :]), axis=1) <= 1e-12)[0]
-        if hit.size:
-            qpp_left[hit] = path.qpp_left(s[hit], qg[hit], qpg[hit])
+    qpp_left = with_left(path, s, qg, qpg, qppg)
     # the time samples at the controller rate
     t_fine = np.append(np.arange(0.0, T, 1.0 / rate), T)
     seg = np.clip(np.searchsorted(t_grid, t_fine, side="right") - 1, 0, K - 1)
@@ -235,30 +231,16 @@ def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0, grid_sta
 
 def _friction_events(robot, path, s, sd, u, t_grid, friction, anchors) -> dict:
     """Samples just before and after every sign change of q'_j inside a segment (module
-    docstring), for the joints with Coulomb friction."""
+    docstring), for the joints with Coulomb friction (located by discretize.velocity_reversals)."""
     n = robot.nq
     empty = {"t": np.zeros(0), "seg": np.zeros(0, int), "s": np.zeros(0), "sd": np.zeros(0), "sdd": np.zeros(0),
              "q": np.zeros((0, n)), "qp": np.zeros((0, n)), "qpp": np.zeros((0, n))}
     if friction == "none":
         return empty
-    qp = anchors[2]
-    coul = np.asarray(robot.coulomb, float) > 0
-    sgn = np.where(np.abs(qp) > QD_DEADBAND, np.sign(qp), 0.0)   # a joint the path does not move: none
-    a, b = qp[:-1], qp[1:]
-    k, j = np.nonzero((sgn[:-1] * sgn[1:] < 0) & coul[None, :])
-    if not k.size:
+    x = velocity_reversals(path, *anchors, joints=np.asarray(robot.coulomb, float) > 0)
+    if not x.size:
         return empty
-    lo, hi = s[k].copy(), s[k + 1].copy()
-    flo, fhi = a[k, j].copy(), b[k, j].copy()
-    x = lo - flo * (hi - lo) / (fhi - flo)
-    for _ in range(EVENT_SECANT):   # secant steps, kept inside the bracket (regula falsi)
-        fx = path.evaluate(x, anchors=anchors)[1][np.arange(k.size), j]
-        left = np.sign(fx) == np.sign(flo)
-        lo, flo = np.where(left, x, lo), np.where(left, fx, flo)
-        hi, fhi = np.where(left, hi, x), np.where(left, fhi, fx)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = np.where(fhi != flo, lo - flo * (hi - lo) / (fhi - flo), x)
-        x = np.clip(x, lo, hi)
+    k = np.clip(np.searchsorted(s, x, side="right") - 1, 0, s.size - 2)
     d = EVENT_OFFSET * (s[k + 1] - s[k])
     kk = np.concatenate([k, k])
     se = np.clip(np.concatenate([x - d, x + d]), s[kk], s[kk + 1])

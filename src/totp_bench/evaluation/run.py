@@ -97,7 +97,7 @@ def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, k
         n0 = problem.N
         t0 = time.perf_counter()
         sol, problem, rep, cert = certify_loop(problem, lambda p, w: solve_safely(solver, p, w), certify, rate,
-                                               max_rounds)
+                                               max_rounds, keep_samples)
         total = time.perf_counter() - t0
         # computation time = the whole loop: solve_time sums the solver's solve time of every round,
         # build_time the rest (the solvers' set-up, rebuilding the problem on new points, the checks)
@@ -105,8 +105,6 @@ def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, k
         sol.build_time = max(total - sol.solve_time, 0.0)
         sol.extras["certification"] = cert.as_dict()
         if sol.ok:
-            if keep_samples:  # the controller-rate samples of the final profile
-                rep = check_solution(problem, sol, rate=rate, keep_samples=True)
             if not cert.certified:
                 sol.status = UNCERTIFIED
                 sol.reason = cert.reason + (f"; {sol.reason}" if sol.reason else "")

@@ -57,7 +57,6 @@ def controller_name(rate: float) -> str:
 
 def controller_table(samples) -> np.ndarray:
     """The rows of trajectory_<rate>hz.csv from the checker's controller-rate samples (in time
-    order): t, s, sd, sdd, q, qd, qdd, tau, tau_max, the same columns as trajectory.csv."""
+    order): the columns of trajectory.csv (trajectory_table)."""
     o = np.argsort(samples.t, kind="stable")
-    return np.column_stack([samples.t[o], samples.s[o], samples.sd[o], samples.sdd[o], samples.q[o],
-                            samples.qd[o], samples.qdd[o], samples.tau[o], samples.tau_max[o]])
+    return trajectory_table(Trajectory(*(getattr(samples, f)[o] for f in Trajectory.__dataclass_fields__)))

@@ -115,10 +115,14 @@ def force_points(s, forced):
     return s, moved, len(extra)
 
 
-def velocity_reversals(path, s, q, qp, qpp):
-    """The s where some q'_j changes sign between consecutive points (module docstring)."""
+def velocity_reversals(path, s, q, qp, qpp, joints=None):
+    """The s where some q'_j changes sign between consecutive points (module docstring); joints:
+    a mask of the joints to look at (default all)."""
     sgn = np.where(np.abs(qp) > QD_DEADBAND, np.sign(qp), 0.0)
-    k, j = np.nonzero(sgn[:-1] * sgn[1:] < 0)
+    flips = sgn[:-1] * sgn[1:] < 0
+    if joints is not None:
+        flips &= np.asarray(joints, bool)[None, :]
+    k, j = np.nonzero(flips)
     if not k.size:
         return np.zeros(0)
     anchors = (s, q, qp, qpp)

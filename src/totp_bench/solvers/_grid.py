@@ -94,26 +94,22 @@ def far_levels(k, i, jlo, jhi, s, delta, args):
                 break
         if a < 0:
             return 1, 0
-    top, bot = jhi, jlo
-    if not ok_hi:               # largest feasible level in [a, jhi)
-        p, q = a, jhi
-        while q - p > 1:
-            mid = (p + q) // 2
-            if far_level_ok(k, i, mid, s, delta, args):
-                p = mid
-            else:
-                q = mid
-        top = p
-    if not ok_lo:               # smallest feasible level in (jlo, a]
-        p, q = jlo, a
-        while q - p > 1:
-            mid = (p + q) // 2
-            if far_level_ok(k, i, mid, s, delta, args):
-                q = mid
-            else:
-                p = mid
-        bot = q
+    top = jhi if ok_hi else _level_edge(k, i, a, jhi, s, delta, args)
+    bot = jlo if ok_lo else _level_edge(k, i, a, jlo, s, delta, args)
     return bot, top
+
+
+@njit(cache=True)
+def _level_edge(k, i, good, bad, s, delta, args):
+    """The last feasible level from `good` towards the infeasible `bad` (either direction),
+    by bisection on the levels."""
+    while abs(bad - good) > 1:
+        mid = (good + bad) // 2
+        if far_level_ok(k, i, mid, s, delta, args):
+            good = mid
+        else:
+            bad = mid
+    return good
 
 
 @njit(cache=True)
