@@ -112,6 +112,18 @@ def warm_up(solver, problem):
         pass
 
 
+def change_points(episode, ret):
+    """The learning curve (return of each exploitation) as its change points: the first point of
+    every run of equal returns, and the last point. Drawn as a step curve (where="post") it is the
+    full curve; the profiles of a sweep keep 2-5x fewer points."""
+    episode, ret = np.asarray(episode), np.asarray(ret)
+    if ret.size < 3:
+        return episode, ret
+    keep = np.concatenate([[True], ret[1:] != ret[:-1]])
+    keep[-1] = True
+    return episode[keep], ret[keep]
+
+
 def run_job(job: Job, check: bool = True):
     """Returns (row, arrays). Arrays: s, sd, mvc, and the learning curve where there is one."""
     t0 = time.perf_counter()
@@ -130,6 +142,5 @@ def run_job(job: Job, check: bool = True):
         pass
     curve = res.solution.extras.get("learning_curve")
     if curve is not None:
-        arrays["curve_episode"] = np.asarray(curve[0])
-        arrays["curve_return"] = np.asarray(curve[1])
+        arrays["curve_episode"], arrays["curve_return"] = change_points(curve[0], curve[1])
     return row, arrays

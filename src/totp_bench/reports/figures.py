@@ -93,7 +93,8 @@ def learning_curves(df, store, outdir, torque):
         for label, g in sel[sel.grid_m == M].groupby("variant", sort=False):
             arr = store.arrays(g.iloc[0]["key"])
             if "curve_episode" in arr and len(arr["curve_episode"]):
-                ax.plot(arr["curve_episode"], arr["curve_return"], lw=0.8, label=label)
+                # stored as change points (experiments.jobs.change_points): a step curve
+                ax.step(arr["curve_episode"], arr["curve_return"], where="post", lw=0.8, label=label)
                 drawn = True
         ax.set_title(f"M = {int(M)}"); ax.set_xlabel("episode"); ax.set_ylabel("return of the exploitation")
         if ax.lines:
