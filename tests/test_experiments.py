@@ -137,3 +137,15 @@ def test_failed_rows_render_in_the_report(tmp_path):
     store.add(failed_row(Job("nigm", levels=60), "timed out after 1 s"), {})
     text = sweep_report(store.frame)
     assert "timed out after 1 s" in text and "527 x 60 grid" in text
+
+
+def test_learning_curves_are_stored_as_their_change_points():
+    """The step curve through the change points is the full curve at every episode."""
+    import numpy as np
+    from totp_bench.experiments.jobs import change_points
+    ep = np.arange(0, 100, 5)
+    ret = np.array([1, 1, 2, 2, 2, 5, 5, 3, 3, 3, 3, 8, 8, 8, 8, 8, 9, 9, 9, 9], float)
+    e, r = change_points(ep, ret)
+    assert len(e) == 7 and e[-1] == ep[-1]
+    idx = np.searchsorted(e, ep, side="right") - 1
+    np.testing.assert_array_equal(r[idx], ret)
