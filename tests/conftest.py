@@ -3,9 +3,14 @@
 from pathlib import Path
 
 import pytest
+from hypothesis import settings as hypothesis_settings
 
 from totp_bench.model import load_robot
 from totp_bench.problem.scenario import Scenario, build, load_scenario_path
+
+# Property tests draw the same examples on every run (same seed, same result).
+hypothesis_settings.register_profile("deterministic", derandomize=True)
+hypothesis_settings.load_profile("deterministic")
 
 DATA = Path(__file__).parent / "data"
 ONE_JOINT = DATA / "one_joint"

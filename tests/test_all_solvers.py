@@ -13,7 +13,8 @@ import pytest
 from totp_bench.evaluation import check_profile
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.evaluation.run import solve_safely
-from totp_bench.locations import solvers_dir
+from totp_bench.locations import project_root, solvers_dir
+from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import REGISTRY, make_settings, make_solver
 from conftest import scaled_limits
 
@@ -100,3 +101,34 @@ def test_solver_has_a_settings_file(name):
     make_settings(name)  # loads and validates
     cls = REGISTRY[name]
     assert cls.summary and cls.name == name
+
+
+# --- honest statuses: "optimal" only when proven ---------------------------------------------
+@pytest.fixture(scope="module")
+def puma_corners():
+    """PUMA 560, 0.05 m blends, 60 uniform points: the greedy passes (ni-like, toppra,
+    reachability's first pass) are 4-5 % above the optimum here."""
+    return build(Scenario(robot="puma560", path=str(project_root() / "paths" / "puma560_tight_blends.toml"),
+                          discretisation="uniform", points=60))
+
+
+@pytest.mark.parametrize("case", ["small_problem", "puma_corners"])
+def test_no_solver_claims_optimal_above_another_feasible_T(case, request):
+    """Every registered solver on two problems where the greedy-optimality condition fails: no
+    "optimal" T is above another solver's feasible T on the same problem by more than 1e-7
+    (grid solvers are compared among themselves: their problem is the N x M grid)."""
+    problem = request.getfixturevalue(case)
+    by_kind = {True: {}, False: {}}
+    for name in sorted(REGISTRY):
+        sol = solve_safely(quick_solver(name), problem)
+        if sol.ok:
+            by_kind[REGISTRY[name].capabilities.grid][name] = (sol.status, execution_time(sol.s, sol.sd))
+    assert "reachability" in by_kind[False] and "grid-dp" in by_kind[True]
+    for group in by_kind.values():
+        best = min(T for _, T in group.values())
+        for name, (status, T) in group.items():
+            if status == "optimal":
+                assert T <= best * (1 + 1e-7), (case, name, T, best, group)
+    assert by_kind[False]["reachability"][0] == "optimal"
+    if case == "puma_corners":
+        assert by_kind[False]["toppra"][0] == "feasible"   # its greedy pass is 4.8 % above here

@@ -3,9 +3,9 @@ feasibility test every grid trajectory must pass (used by test_learners.py too).
 
 The continuous optimum of the same points bounds the grid from below: on the one-joint robot
 NI-like is certified optimal by `reachability` (status "optimal"), so its T is the bound. On the
-uniform 60-point reference problem the greedy-optimality condition fails (reachability says so and
-gives a certified lower bound of T instead): there NI-like is NOT the optimum, grid-dp beats it
-from M = 400 on, and the test uses the certified bound."""
+uniform 60-point reference problem the greedy-optimality condition fails: reachability re-optimises
+the greedy profile and certifies the optimum with a Lagrangian lower bound; NI-like (greedy) is NOT
+the optimum there, grid-dp beats it from M = 400 on, and the test uses the certified bound."""
 
 import itertools
 from pathlib import Path
@@ -117,8 +117,9 @@ def test_grid_dp_is_never_faster_than_the_certified_optimum(one_joint_problem):
 
 def test_grid_dp_approaches_the_continuous_optimum(small_problem):
     bound = make_solver("reachability").solve(small_problem)
-    assert bound.status == "feasible" and "greedy-optimality condition" in bound.reason
+    assert bound.status == "optimal" and "greedy_T" in bound.extras, bound.reason   # the greedy pass alone is not optimal here
     T_lower, T_ni = bound.extras["T_lower_bound"], T(make_solver("ni-like").solve(small_problem))
+    assert T_lower < T_ni
     times = [T(solve(small_problem, levels=M, objective="time")) for M in (50, 100, 200, 400)]
     assert all(t >= T_lower for t in times)
     assert all(a > b for a, b in itertools.pairwise(times))

@@ -63,24 +63,31 @@ def test_profile_lies_in_the_controllable_sets(key, solved):
     assert np.all(K[:, 0] <= x * (1 + 1e-9)) and np.all(x <= K[:, 1] * (1 + 1e-9))
 
 
-def test_unproven_greedy_steps_are_reported_with_a_bound(solved):
+def test_unproven_greedy_steps_are_reported_with_a_bound(convex):
     """On the reference grid the greedy pass leaves the MVC where u_hi falls steeply (near-zero
-    inertia rows): the condition fails there, the profile is returned as feasible with the s named
-    and a certified lower bound on the optimum."""
-    sol = solved["convex"][0]
-    if sol.extras["unproven_s"].size == 0:
-        assert sol.status == "optimal"
-        return
+    inertia rows): the condition fails there. The greedy pass alone (exact = False, TOPP-RA's
+    answer) returns its profile as feasible with the s named and a certified lower bound."""
+    sol = make_solver("reachability", {"exact": False}).solve(convex)
+    assert sol.extras["unproven_s"].size > 0
     assert sol.status == "feasible" and "s = " in sol.reason
     assert f"{sol.extras['unproven_s'][0]:.6f}" in sol.reason
     assert sol.extras["T_lower_bound"] <= T_of(sol)
-    assert 0 <= sol.extras["optimality_gap"] < 1e-3
+    assert 0 < sol.extras["optimality_gap"] < 1e-3
 
 
-def test_strict_mode_fails_where_the_greedy_condition_fails(convex, solved):
-    if solved["convex"][0].extras["unproven_s"].size == 0:
-        pytest.skip("the condition holds on this grid")
-    sol = make_solver("reachability", {"greedy_failure": "failed"}).solve(convex)
+def test_the_interior_point_closes_the_gap_with_a_certificate(convex, solved):
+    """By default the unproven greedy profile is re-optimised (solvers/_kkt.py) and the Lagrangian
+    certificate proves it optimal: its lower bound meets T within opt_tol, and the greedy T is
+    above it."""
+    sol = solved["convex"][0]
+    greedy = make_solver("reachability", {"exact": False}).solve(convex)
+    assert sol.status == "optimal", sol.reason
+    assert sol.extras["T_lower_bound"] <= T_of(sol) <= sol.extras["T_lower_bound"] * (1 + 1e-9)
+    assert T_of(sol) < T_of(greedy) and sol.extras["greedy_T"] == pytest.approx(T_of(greedy), rel=1e-12)
+
+
+def test_strict_mode_fails_where_the_greedy_condition_fails(convex):
+    sol = make_solver("reachability", {"greedy_failure": "failed", "exact": False}).solve(convex)
     assert sol.status == "failed" and "greedy-optimality condition" in sol.reason and "s = " in sol.reason
 
 
@@ -154,7 +161,7 @@ def test_covering_sweep():
     assert not R._greedy_ok(0, 0.4, 0.0, 0, 0.5, up, nup, 1e-12)   # R(0) = 1 > R(0.4) = 0.76
 
 
-coef = st.floats(-50, 50, allow_nan=False, allow_infinity=False)
+coef = st.floats(-50, 50, allow_nan=False, allow_infinity=False, allow_subnormal=False)  # a subnormal a overflows the roots
 
 
 @settings(max_examples=200, deadline=None)
@@ -189,3 +196,52 @@ def test_root_walk_steps_are_exact(a, b, c, y):
         assert abs(g(r)) <= 1e-9 * (1 + abs(a) * r * r + abs(b) * abs(r) + abs(c))
         t = np.linspace(min(r, y), max(r, y), 2001)[1:-1]
         assert np.all(g(t[inside(t, r)]) > -1e-9)
+
+
+# --- the exact optimum where the greedy pass is not optimal (solvers/_kkt.py) -----------------
+PUMA_CORNERS = dict(robot="puma560", path="paths/puma560_tight_blends.toml", discretisation="uniform", points=60)
+
+
+@pytest.fixture(scope="module")
+def greedy_failing(small_problem):
+    """Problems where the greedy-optimality condition fails, with the T pinned from this solver
+    (casadi agrees to 1e-9): PUMA 60-point corners (greedy 4.8 % / 4.1 % above) and the
+    uniform 60-point reference."""
+    from totp_bench.locations import project_root
+    corners = {k: v for k, v in PUMA_CORNERS.items()}
+    corners["path"] = str(project_root() / corners["path"])
+    return {"puma-convex": (build(Scenario(**corners, torque="constant", friction="none")), 1.2476714945),
+            "puma-full": (build(Scenario(**corners)), 1.2681647168),
+            "reference-60": (small_problem, None)}
+
+
+@pytest.mark.parametrize("case", ["puma-convex", "puma-full", "reference-60"])
+def test_exact_reachability_equals_casadi_and_is_certified(case, greedy_failing):
+    problem, pinned = greedy_failing[case]
+    greedy = make_solver("reachability", {"exact": False}).solve(problem)
+    sol = make_solver("reachability").solve(problem)
+    ref = make_solver("casadi").solve(problem)
+    assert greedy.extras["unproven_s"].size > 0                      # the greedy pass is not proven here
+    assert sol.status == "optimal", sol.reason
+    assert abs(T_of(sol) / T_of(ref) - 1) < 1e-7, (T_of(sol), T_of(ref))
+    assert sol.extras["T_lower_bound"] <= T_of(sol) <= sol.extras["T_lower_bound"] * (1 + 1e-9)
+    assert T_of(sol) <= T_of(greedy)
+    if pinned is not None:
+        assert T_of(sol) == pytest.approx(pinned, rel=1e-9)
+        assert T_of(greedy) > 1.04 * T_of(sol)
+    rep = check_profile(problem.robot, problem.path, sol.s, sol.sd, problem.torque, problem.friction)
+    assert rep.max_grid_violation_pct < 1e-6, rep.grid_torque_pct
+
+
+def test_the_certificate_refuses_a_nonconvex_lagrangian():
+    """One free speed y_1 between rests, one lower u-bound row at segment 0 with a large
+    multiplier: its Hessian -lambda / Delta outweighs T's, so no bound is claimed."""
+    from totp_bench.solvers._kkt import lagrangian_bound
+    dl = np.array([0.01, 0.01])
+    z = np.zeros((2, 1))
+    rows = (np.array([[-1.0], [0.0]]), z, z, z, z, np.array([[-1.0], [-1.0]]))
+    y = np.array([0.0, 1.0, 0.0])
+    bound, convex = lagrangian_bound(y, np.array([[1.0], [0.0]]), np.zeros(3), np.full(3, 2.0), dl, 1.0, rows)
+    assert not convex and bound == -math.inf
+    bound, convex = lagrangian_bound(y, np.zeros((2, 1)), np.zeros(3), np.full(3, 2.0), dl, 1.0, rows)
+    assert convex and bound <= 2 * 0.01 / 1.0 * 2

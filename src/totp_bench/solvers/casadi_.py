@@ -18,8 +18,10 @@ no Python loop over N (an SX graph of the same expressions takes 0.8 s to build 
 R = 24; this one 0.1 s, and IPOPT's iterations cost the same).
 
 Start: the `scp` (default) or `socp` solution, or a cold guess y = mvc / 2 ("none"). IPOPT's
-return status is kept in extras["ipopt_status"]: "Solve_Succeeded" gives "optimal" (a local
-optimum), "Solved_To_Acceptable_Level" gives "feasible" (never "optimal"). The result is cleaned
+return status is kept in extras["ipopt_status"]: "Solve_Succeeded" is a local optimum, which stays
+"optimal" only when its T is within 1e-7 of the certified lower bound (reachability.proven: the
+interior point and Lagrangian certificate of _kkt.py), else "feasible" with the gap;
+"Solved_To_Acceptable_Level" gives "feasible" (never "optimal"). The result is cleaned
 and re-checked against the exact rows (socp.make_feasible); if it violates them beyond `feas_tol`,
 or IPOPT fails, the warm start is returned instead and extras["fallback"] says why."""
 
@@ -31,6 +33,7 @@ import numpy as np
 
 from ..errors import ProblemError
 from .base import Capabilities, Settings, Solution, Solver, failed, make_solver, register
+from .reachability import proven
 from .socp import Rows, make_feasible, rest_infeasibility, row_blocks
 
 WARM_STARTS = ("scp", "socp", "none")
@@ -197,9 +200,9 @@ class Casadi(Solver):
                   "warm_start": "given profile (previous refinement round)", "max_row_violation": rep.violation,
                   "shrink": rep.shrink, "graph_time": t_built - t_start}
         if status == "optimal":
-            extras["optimality"] = "local optimum (IPOPT Solve_Succeeded)"
-        return Solution(self.name, problem.s.copy(), rep.sd, status, exact=True, extras=extras,
-                        build_time=t_built - t_start, solve_time=time.perf_counter() - t_built)
+            extras["optimality"] = "local optimum (IPOPT Solve_Succeeded), held to the certified bound"
+        return proven(problem, Solution(self.name, problem.s.copy(), rep.sd, status, exact=True, extras=extras,
+                                        build_time=t_built - t_start, solve_time=time.perf_counter() - t_built))
 
     def warm_start(self, problem) -> Solution | None:
         if self.settings.warm_start == "none":
@@ -234,8 +237,8 @@ class Casadi(Solver):
             extras.update(max_row_violation=rep.violation, shrink=rep.shrink)
             if rep.sd is not None:
                 if status == "optimal":
-                    extras["optimality"] = "local optimum (IPOPT Solve_Succeeded)"
-                return Solution(self.name, problem.s.copy(), rep.sd, status, exact=True, extras=extras)
+                    extras["optimality"] = "local optimum (IPOPT Solve_Succeeded), held to the certified bound"
+                return proven(problem, Solution(self.name, problem.s.copy(), rep.sd, status, exact=True, extras=extras))
             why = (f"IPOPT's profile ({ipopt_status}) violates row {rep.row} at s = {problem.s[rep.k]:.6f} by "
                    f"{rep.violation:.2e}")
         if warm is None or not warm.ok:

@@ -52,6 +52,7 @@ from numba import njit
 from ..errors import ProblemError
 from ..problem.profile import execution_time
 from ..problem.bounds import accel_bounds_arrays, segment_bounds
+from ._kkt import polish
 from ._phase import BISECT, max_x_reaching
 from .base import Capabilities, Settings, Solution, Solver, failed, register
 
@@ -457,6 +458,67 @@ def greedy_segments(s, klo, khi, args):
     return y, -1, OK
 
 
+# --- a profile held against the u-interval kernel --------------------------------------------
+@njit(cache=True)
+def verify_steps(s, y, args):
+    """First segment k whose u_k = (y_{k+1}^2 - y_k^2) / (2 Delta_k) leaves the kernel's u-interval
+    at (s_k, y_k) (and, for the interpolation scheme, at the far end (s_{k+1}, y_{k+1}) with the
+    segment's own coefficients), beyond KERNEL_RTOL; -1 if none."""
+    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
+    for k in range(s.size - 1):
+        u = (y[k + 1] ** 2 - y[k] ** 2) / (2.0 * (s[k + 1] - s[k]))
+        lo, hi = accel_bounds_arrays(k, y[k], m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+        if lo == math.inf or not (lo - KERNEL_RTOL * (1.0 + abs(lo) + abs(hi)) <= u
+                                  <= hi + KERNEL_RTOL * (1.0 + abs(lo) + abs(hi))):
+            return k
+        if interp:
+            lo, hi = accel_bounds_arrays(k + 1, y[k + 1], m, cL, f, gL, qp, qL, vmax, amax, lw, lT, ln)
+            if lo == math.inf or not (lo - KERNEL_RTOL * (1.0 + abs(lo) + abs(hi)) <= u
+                                      <= hi + KERNEL_RTOL * (1.0 + abs(lo) + abs(hi))):
+                return k
+    return -1
+
+
+def certified_bound(problem, sd):
+    """A certified lower bound on the optimal T of `problem` (either scheme), from the interior
+    point started at the feasible profile sd and the Lagrangian certificate of _kkt on the box
+    [lo, U] of the collocation rows (which every profile of either scheme satisfies). Returns
+    dict(T_lower_bound (nan without a certificate), sd, T, converged, convex) as _kkt.polish."""
+    tables = split_rows(*problem.rows()[:4])
+    klo, khi, kb, _ = controllable_sets(problem.s, problem.sd_velocity_limit, *tables, 1e-10, 200)
+    if kb >= 0:
+        return dict(T_lower_bound=float("nan"), converged=False, convex=False)
+    hi = upper_profile(problem.s, klo, khi, tables[0], tables[1])
+    lo = klo if not problem.interpolation else None
+    return polish(problem, sd, hi, lo)
+
+
+PROOF_RTOL = 1e-7   # a local method's "optimal" stands when its T is within this of the certified bound
+
+
+def proven(problem, sol: Solution) -> Solution:
+    """A local method's "optimal" held to the proof (a status is a claim): kept only when its T is
+    within PROOF_RTOL of the certified lower bound of certified_bound; else "feasible", with the gap
+    or why no bound exists. Other statuses pass through. Adds T_lower_bound, optimality_gap."""
+    if sol.status != "optimal":
+        return sol
+    res = certified_bound(problem, sol.sd)
+    T = execution_time(problem.s, sol.sd)
+    bound = res.get("T_lower_bound", float("nan"))
+    sol.extras["T_lower_bound"] = bound
+    if math.isfinite(bound):
+        gap = T / bound - 1.0
+        sol.extras["optimality_gap"] = gap
+        if gap <= PROOF_RTOL:
+            return sol
+        why = f"T is {gap:.2e} (relative) above the certified lower bound {bound:.9f} s"
+    else:
+        why = "no certified lower bound (the Lagrangian is not convex on the box of feasible profiles)"
+    sol.status = "feasible"
+    sol.reason = f"{sol.solver}'s own test reports optimal, but it is not proven: {why}"
+    return sol
+
+
 # --- the solver --------------------------------------------------------------------------
 _REASONS = {
     START: ("infeasible", "the path cannot start from rest (0 is not in the controllable set K_0)"),
@@ -471,7 +533,9 @@ GREEDY_FAILURE = ("feasible", "failed")
 class ReachabilitySettings(Settings):
     tol: float = 1e-10               # relative tolerance of every condition (the rows are scaled to O(1))
     max_walk: int = 200              # root-walk steps per set end before reporting failure
-    greedy_failure: str = "feasible"  # status when the optimality condition fails: "feasible" or "failed"
+    greedy_failure: str = "feasible"  # status when optimality is not proven: "feasible" or "failed"
+    exact: bool = True               # re-optimise by the interior point where the greedy pass is not proven optimal
+    opt_tol: float = 1e-9            # "optimal" when T / (certified lower bound) - 1 is at most this
 
 
 @register
@@ -510,7 +574,15 @@ class Reachability(Solver):
                   "unproven_s": problem.s[:-1][unproven]}
         if not unproven.any():
             return Solution(self.name, problem.s.copy(), sd, "optimal", exact=True, extras=extras, **times)
-        return self._unproven(problem, sd, klo, khi, tables, extras, times)
+        hi = upper_profile(problem.s, klo, khi, tables[0], tables[1])
+        if self.settings.exact:
+            t2 = time.perf_counter()
+            res = polish(problem, sd, hi, klo)
+            times["solve_time"] += time.perf_counter() - t2
+            sol = self._polished(problem, sd, res, extras, times)
+            if sol is not None:
+                return sol
+        return self._unproven(problem, sd, execution_time(problem.s, hi), extras, times)
 
     def _solve_segments(self, problem, t0) -> Solution:
         """The interpolation scheme (module docstring): sets and greedy pass on segment intervals."""
@@ -526,8 +598,39 @@ class Reachability(Solver):
         if bad is not None:
             return bad
         extras = {"controllable_sets": np.stack([klo**2, khi**2], 1)}
-        return Solution(self.name, problem.s.copy(), sd, "feasible", exact=True, extras=extras,
-                        reason="interpolation scheme: greedy optimality not checked", **times)
+        if self.settings.exact:
+            t2 = time.perf_counter()
+            res = certified_bound(problem, sd)
+            times["solve_time"] += time.perf_counter() - t2
+            sol = self._polished(problem, sd, res, extras, times)
+            if sol is not None:
+                return sol
+        return Solution(self.name, problem.s.copy(), sd, self.settings.greedy_failure, exact=True, extras=extras,
+                        reason="interpolation scheme: the greedy pass is not proven optimal there", **times)
+
+    def _polished(self, problem, sd, res, extras, times) -> Solution | None:
+        """The interior point's profile (module docstring of _kkt) when it converged, is feasible
+        (rows to 1e-9, the kernel to KERNEL_RTOL) and is no slower than the greedy one; its status
+        is "optimal" when the certified lower bound meets T within opt_tol. None otherwise."""
+        if not res.get("converged") or res["max_violation"] > 1e-9:
+            return None
+        T_greedy = execution_time(problem.s, sd)
+        if res["T"] > T_greedy * (1.0 + 1e-12) or verify_steps(problem.s, res["sd"], problem.kernel_args) >= 0:
+            return None
+        y = res["sd"]
+        extras.update(greedy_T=T_greedy, kkt_iterations=res["iterations"], T_lower_bound=res["T_lower_bound"])
+        if res["convex"]:
+            gap = res["T"] / res["T_lower_bound"] - 1.0
+            extras["optimality_gap"] = gap
+            if gap <= self.settings.opt_tol:
+                return Solution(self.name, problem.s.copy(), y, "optimal", exact=True, extras=extras,
+                                reason=f"greedy pass re-optimised by the interior point ({T_greedy / res['T'] - 1:.2e} "
+                                       f"faster); certified lower bound within {max(gap, 0.0):.1e}", **times)
+        why = ("the Lagrangian is not convex on the box of feasible profiles" if not res["convex"]
+               else f"the certified lower bound is {extras['optimality_gap']:.2e} below T")
+        return Solution(self.name, problem.s.copy(), y, self.settings.greedy_failure, exact=True, extras=extras,
+                        reason=f"interior-point KKT point ({T_greedy / res['T'] - 1:.2e} faster than the greedy pass), "
+                               f"not proven globally optimal: {why}", **times)
 
     def _forward_failure(self, problem, sd, kf, code, times) -> Solution | None:
         """The failed Solution of a greedy pass that stopped at kf, or that stands still on a
@@ -551,10 +654,10 @@ class Reachability(Solver):
         status, why = _REASONS[code]
         return failed(self.name, problem, status, f"{why} {at}", build_time=build_time, solve_time=solve_time)
 
-    def _unproven(self, problem, sd, klo, khi, tables, extras, times) -> Solution:
-        """The greedy profile where its optimality condition fails somewhere: feasible (every step
-        was verified), with the s at fault and a certified bound T(upper profile) <= T_opt."""
-        bound = execution_time(problem.s, upper_profile(problem.s, klo, khi, tables[0], tables[1]))
+    def _unproven(self, problem, sd, bound, extras, times) -> Solution:
+        """The greedy profile where its optimality condition fails somewhere and the interior point
+        did not give a better proven profile: feasible (every step was verified), with the s at
+        fault and the certified bound bound = T(upper profile) <= T_opt."""
         T = execution_time(problem.s, sd)
         where = ", ".join(f"{v:.6f}" for v in extras["unproven_s"][:5])
         more = "" if extras["unproven_s"].size <= 5 else f" and {extras['unproven_s'].size - 5} more"

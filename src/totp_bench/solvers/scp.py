@@ -29,6 +29,7 @@ import numpy as np
 
 from ..problem.profile import execution_time
 from .base import Capabilities, Settings, Solution, Solver, register
+from .reachability import proven
 from .socp import SOCP, SOCPSettings, Rows, clarabel_options, convex_model, make_feasible, tangent_bound
 
 _SOLVED = "Solved"
@@ -94,9 +95,10 @@ class SCP(Solver):
                   "converged": run.converged, "clarabel_statuses": run.statuses, "stalls": run.stalls,
                   "start_T": run.history[0], "start_approximation": start.extras["approximation"],
                   "optimality": self.optimality(convex, run.converged)}
-        return Solution(self.name, problem.s.copy(), run.current.sd, "optimal" if run.converged else "feasible",
-                        build_time=start.build_time, solve_time=start.solve_time + time.perf_counter() - t_start,
-                        exact=True, extras=extras)
+        sol = Solution(self.name, problem.s.copy(), run.current.sd, "optimal" if run.converged else "feasible",
+                       build_time=start.build_time, solve_time=start.solve_time + time.perf_counter() - t_start,
+                       exact=True, extras=extras)
+        return sol if convex else proven(problem, sol)   # a converged SCP is a KKT point: held to the proof
 
     def iterate(self, rows: Rows, run: "Run"):
         """The convex-concave iterations (module docstring), updating `run` in place."""

@@ -46,6 +46,7 @@ from toppra.interpolator import AbstractGeometricPath
 from ..errors import ProblemError
 from ..problem.profile import execution_time
 from .base import Capabilities, Settings, Solution, Solver, failed, register
+from .reachability import proven
 
 APPROXIMATIONS = ("mvc-tangent", "velocity-bound")
 X_FLOOR = 1e-12        # floor of X_k and x* where the MVC is 0 (any x* > 0 gives a valid bound)
@@ -242,8 +243,9 @@ class Toppra(Solver):
         failure = self._failure(problem, sd, K, exact)
         if failure is not None:
             return failed(self.name, problem, *failure, exact=exact, extras=extras, **times)
-        if exact:
-            return Solution(self.name, problem.s.copy(), np.asarray(sd, float), "optimal", extras=extras, **times)
+        if exact:   # toppra's greedy pass is optimal only where its condition holds: held to the proof
+            return proven(problem, Solution(self.name, problem.s.copy(), np.asarray(sd, float), "optimal",
+                                            extras=extras, **times))
         sd = self._retangent(problem, rows, behind, np.asarray(sd, float), extras, times)
         extras["approximation"] = note
         return Solution(self.name, problem.s.copy(), sd, "feasible", reason=note, exact=False, extras=extras, **times)
