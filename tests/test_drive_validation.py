@@ -109,7 +109,7 @@ CASES = {
     "missing urdf": (_del(("robot", "urdf")), "[robot]: missing field 'urdf'"),
     "urdf file missing": (_set(("robot", "urdf"), "nope.urdf"), "field 'urdf' names"),
     "urdf of wrong type": (_set(("robot", "urdf"), 3), "field 'urdf' must be a file name or a table"),
-    "urdf not a URDF": (_set(("robot", "urdf"), "stadium.toml"), "pinocchio could not read the URDF"),
+    "urdf not a URDF": (_set(("robot", "urdf"), "stadium.toml"), "could not read the URDF"),
     "package not installed": (_set(("robot", "urdf"), {"package": "no-such-package-zz", "file": "a.urdf"}),
                               "names package 'no-such-package-zz', which is not installed"),
     "package file missing": (_set(("robot", "urdf"), {"package": "example-robot-data", "file": "robots/nope.urdf"}),

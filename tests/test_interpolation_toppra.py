@@ -57,11 +57,13 @@ def test_ok_and_holds_both_ends(key, small, solved):
 
 def test_convex_is_exact_and_agrees(small, solved):
     p, sol = small["convex"], solved["convex"]
-    assert sol.status == "optimal" and sol.exact
-    for other in ("reachability", "ni-like"):
-        ref = make_solver(other).solve(p)
-        assert ref.ok
-        assert abs(T_of(sol) / T_of(ref) - 1) < 1e-4, other
+    gap = sol.extras["optimality_gap"]
+    assert sol.exact and sol.status == ("optimal" if gap <= 1e-7 else "feasible") and gap > -1e-9
+    ni = make_solver("ni-like").solve(p)                       # the same greedy pass
+    assert ni.ok and abs(T_of(sol) / T_of(ni) - 1) < 1e-4
+    exact = make_solver("reachability").solve(p)               # the certified optimum: 0.23 % faster here
+    assert exact.status == "optimal" and T_of(exact) <= T_of(sol) * (1 + 1e-9)
+    assert T_of(sol) / exact.extras["T_lower_bound"] - 1 == pytest.approx(gap, rel=1e-6)
 
 
 def test_full_small_against_reachability(small, solved):
@@ -113,7 +115,7 @@ def test_no_junction_uses_toppra_own_interpolation(small):
     p = small["convex"]
     p = dataclasses.replace(p, c_left=p.c, qpp_left=p.qpp, g_left=p.g, _mvc=None)
     sol = make_solver("toppra").solve(p)
-    assert sol.status == "optimal" and sol.extras["toppra_discretization"] == "interpolation (toppra's own)"
+    assert sol.ok and sol.extras["toppra_discretization"] == "interpolation (toppra's own)"
     rows = p.rows(include_velocity=False)
     assert scheme_rows(p, rows, p.rows(include_velocity=False, side="behind"), "mvc-tangent")[4]
     a, b, c, xb = affine_rows(rows, p, "mvc-tangent")

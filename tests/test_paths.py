@@ -178,7 +178,7 @@ q_seed_deg = [-15.0, 30.0, 10.0, 0.0, 45.0, -15.0]
 BAD_PATHS = {
     "invalid TOML": (lambda t: t.replace("[path]", "[path"), "not valid TOML"),
     "no [path]": (lambda t: t.replace("[path]", "[track]"), "missing table [path]"),
-    "unknown type": (lambda t: t.replace('"polyline"', '"spiral"'), "field 'type' must be one of stadium, polyline, joint-waypoints"),
+    "unknown type": (lambda t: t.replace('"polyline"', '"spiral"'), "field 'type' must be one of stadium, polyline, circle, joint-waypoints"),
     "unknown field": (lambda t: t.replace("blend_radius", "blend_radios"), "unknown field 'blend_radios'"),
     "missing field": (lambda t: t.replace("blend_radius = 0.03\n", ""), "missing field 'blend_radius'"),
     "radius not a number": (lambda t: t.replace("= 0.03", '= "3 cm"'), "field 'blend_radius' must be a number"),

@@ -29,8 +29,15 @@ def solved(convex, reference_problem):
 
 
 def test_convex_is_exact_and_agrees_with_reachability(solved, convex):
+    """toppra solves the exact rows here, but its greedy pass is not the optimum on the reference
+    grid (the greedy condition fails at a few points): its status says so, with the gap to the
+    certified bound (reachability.proven)."""
     tp, reach = solved["convex"]
-    assert tp.status == "optimal" and tp.exact and "approximation" not in tp.extras
+    assert tp.exact and "approximation" not in tp.extras
+    gap = tp.extras["optimality_gap"]
+    assert tp.status == ("optimal" if gap <= 1e-7 else "feasible") and gap > -1e-9
+    assert tp.status == "feasible" and "not proven" in tp.reason      # measured: gap 2e-7 here
+    assert reach.status == "optimal" and T_of(reach) <= T_of(tp) * (1 + 1e-9)
     assert abs(T_of(tp) / T_of(reach) - 1) < 1e-4
     ni = make_solver("ni-like").solve(convex)
     assert abs(T_of(tp) / T_of(ni) - 1) < 5e-3

@@ -3,7 +3,9 @@ trajectory.csv): t, s, sd, sdd, q, qd, qdd, tau, tau_max.
 
 sdd on row k is u_k, the acceleration of the segment that starts at s_k (the one the constraints
 were imposed with); qdd, tau and tau_max on row k follow from it. The last row has no segment
-ahead: it carries the acceleration of the final segment (the one arriving there)."""
+ahead: the trajectory is at rest there (sd = 0, sdd = 0), so it carries the holding torque the
+robot really has at its end. The final segment's own arrival (u_{N-2} at s = 1) is the far end of
+that segment: the checker holds it (checker.py, segment ends), not this table."""
 
 from dataclasses import dataclass
 
@@ -28,7 +30,7 @@ class Trajectory:
 def trajectory(problem, s, sd) -> Trajectory:
     s, sd = np.asarray(s, float), np.asarray(sd, float)
     u = np.diff(sd**2) / (2.0 * np.diff(s))
-    sdd = np.concatenate([u, u[-1:]])
+    sdd = np.concatenate([u, [0.0]])
     t = np.concatenate([[0.0], np.cumsum(segment_times(s, sd))])
     q, qp, qpp = problem.q, problem.qp, problem.qpp
     qd = qp * sd[:, None] + 0.0  # + 0.0: no negative zeros in the CSV

@@ -13,7 +13,10 @@ discontinuous; at a breakpoint every function returns the value of the piece AHE
   second side is on the +(long_axis x normal) side).
 - Polyline: straight segments through given points, each corner replaced by the tangent circular
   arc of a given blend radius (the arc meets both segments at distance r tan(phi / 2) from the
-  corner, phi the turning angle)."""
+  corner, phi the turning angle).
+- Circle: one full turn of radius r about a centre, in the plane of a given normal, starting at
+  centre + r start_direction and running counter-clockwise about +normal (right-hand rule). One
+  piece, so no breakpoint: the curvature is constant."""
 
 from dataclasses import dataclass
 
@@ -24,6 +27,7 @@ from ..errors import PathError
 PATH_KEYS_COMMON = ("type", "name", "description", "tool_rotation", "q_seed_deg")
 STADIUM_KEYS = PATH_KEYS_COMMON + ("centre", "long_axis", "normal", "straight_length", "diameter")
 POLYLINE_KEYS = PATH_KEYS_COMMON + ("points", "blend_radius")
+CIRCLE_KEYS = PATH_KEYS_COMMON + ("centre", "radius", "normal", "start_direction")
 COLLINEAR = 1e-12     # turning angle [rad] below which a corner is straight (no arc)
 REVERSAL = 1e-9       # turning angle this close to pi: the path turns back, no arc can blend it
 
@@ -160,6 +164,26 @@ class Stadium(PiecewiseCurve):
                 Arc(c - half * u, v, -u, r, np.pi)]
 
 
+# --- the circle ---------------------------------------------------------------------------------
+class Circle(PiecewiseCurve):
+    """A full circle (module docstring); fixed tool orientation `rotation`."""
+
+    def __init__(self, centre, radius: float, normal, start_direction, rotation):
+        self.centre = _vector(centre, "centre")
+        if not np.isfinite(radius) or radius <= 0:
+            raise PathError(f"radius must be a positive number, got {radius!r}")
+        self.radius = float(radius)
+        self.n = _unit(normal, "normal")
+        d = _unit(start_direction, "start_direction")
+        d = d - self.n * (d @ self.n)
+        if np.linalg.norm(d) < 1e-9:
+            raise PathError("start_direction must not be parallel to normal")
+        self.start_direction = d / np.linalg.norm(d)
+        self.rotation = _rotation(rotation)
+        self._set_pieces([Arc(self.centre, self.start_direction, np.cross(self.n, self.start_direction),
+                              self.radius, 2.0 * np.pi)])
+
+
 # --- the polyline with circular blends ---------------------------------------------------------
 class Polyline(PiecewiseCurve):
     """Straight segments through `points` (m, base frame), every corner blended by the tangent
@@ -280,3 +304,11 @@ def polyline_from_table(table: dict, where: str) -> Polyline:
     check_keys(table, POLYLINE_KEYS, where)
     return _build(where, Polyline, points=_get(table, "points", where),
                   blend_radius=_number(table, "blend_radius", where), rotation=_get(table, "tool_rotation", where))
+
+
+def circle_from_table(table: dict, where: str) -> Circle:
+    check_keys(table, CIRCLE_KEYS, where)
+    return _build(where, Circle, centre=_get(table, "centre", where), radius=_number(table, "radius", where),
+                  normal=_get(table, "normal", where, [0, 0, 1]),
+                  start_direction=_get(table, "start_direction", where, [1, 0, 0]),
+                  rotation=_get(table, "tool_rotation", where))

@@ -1,9 +1,19 @@
 """Joint-space paths q(s), s in [0, 1], with exact q'(s) and q''(s).
 
-- CartesianPath: a tool path (geometry.py: a stadium or a blended polyline) tracked by inverse
-  kinematics with pinocchio, staying on the branch of the seed by continuation. q' = J^-1 [p'; 0] and q'' = J^-1([p''; 0] - (dJ/ds) q'),
-  with the drift (dJ/ds) q' taken from pinocchio's classical frame acceleration at (q, q', 0).
-  Nothing here uses finite differences of IK samples.
+- CartesianPath: a tool path (geometry.py: a stadium, a blended polyline or a circle) tracked by
+  inverse kinematics with pinocchio, staying on the branch of the seed by continuation.
+  q' = J^-1 [p'; 0] and q'' = J^-1([p''; 0] - (dJ/ds) q'), with the drift (dJ/ds) q' taken from
+  pinocchio's classical frame acceleration at (q, q', 0). Nothing here uses finite differences
+  of IK samples.
+  Redundant arms (more than 6 joints; docs/adding-a-robot.md): J^-1 is the pseudo-inverse J+,
+  so q' = J+ [p'; 0] is the minimum-norm joint velocity and the Newton corrections are
+  minimum-norm steps (row space of J): the extra degree of freedom follows the continuation's
+  second-order predictor. That walk depends on the steps it takes, so a redundant path walks a
+  fixed lattice of s (LATTICE_STEP, from the seed) once, and every other s is one predictor +
+  Newton step from the lattice point below it: q(s) is then the same function of s whoever asks
+  (the problem, the checker, a trajectory file read back). A closed Cartesian path need not close
+  in joint space under this rule. `ik_fixed_joint` (path file) holds one joint at its seed value
+  instead: the IK of the other six is square, locally unique, and a closed path closes.
 - SplinePath: a C2 cubic spline through joint-space waypoints (for tests and users without a
   Cartesian path).
 
@@ -20,12 +30,13 @@ import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
 from ..errors import PathError
-from .geometry import check_keys, polyline_from_table, stadium_from_table
+from .geometry import check_keys, circle_from_table, polyline_from_table, stadium_from_table
 
 IK_TOL = 1e-10        # residual (m and rad) of the IK solution
 MAX_IK_STEP = 0.002   # largest s step of the continuation (keeps one branch)
 ANCHORED_STEP = 0.01  # largest step from a point already solved nearby (anchors): the second-order
                       # prediction from its q', q'' is within 1e-5 rad there
+LATTICE_STEP = 1.0 / 1000  # s step of the fixed continuation lattice of a redundant path (module docstring)
 
 
 class JointPath(ABC):
@@ -36,6 +47,46 @@ class JointPath(ABC):
     def evaluate(self, s, anchors=None):
         """q, q', q'' at the given s (each shape (len(s), n)); `anchors` (points already
         evaluated) may speed it up, never change it beyond the IK tolerance."""
+
+    def _walk_lattice(self):
+        """The continuation over s = 0, LATTICE_STEP, ..., 1 from the seed's solution (once)."""
+        if self._lattice is None:
+            ls = np.linspace(0.0, 1.0, int(round(1.0 / LATTICE_STEP)) + 1)
+            P, DP, DDP = self.geometry.evaluate(ls)
+            Q = np.empty((ls.size, self.n)); QP = np.empty_like(Q); QPP = np.empty_like(Q)
+            q, qp, qpp = self._q_start.copy(), None, None
+            for i in range(ls.size):
+                q = self._solve(ls[i], P[i], self._predict(q, qp, qpp, LATTICE_STEP if i else 0.0))
+                qp, qpp = self._checked_derivatives(ls[i], DP[i], DDP[i], q)
+                Q[i], QP[i], QPP[i] = q, qp, qpp
+            self._lattice = (ls, Q, QP, QPP)
+        return self._lattice
+
+    def _checked_derivatives(self, s, dp, ddp, q):
+        try:
+            qp, qpp, J = self._derivatives(dp, ddp, q)
+        except np.linalg.LinAlgError:
+            raise self._error(f"the path meets a kinematic singularity at s = {s:.6f}") from None
+        sv = np.linalg.svd(J, compute_uv=False)
+        if sv[-1] < 1e-6 * sv[0]:
+            raise self._error(f"the path meets a kinematic singularity at s = {s:.6f}")
+        return qp, qpp
+
+    def _from_lattice(self, s):
+        """A redundant path: each s one predictor + Newton step from the lattice point below it."""
+        ls, LQ, LQP, LQPP = self._walk_lattice()
+        i = np.clip(np.searchsorted(ls, s, side="right") - 1, 0, ls.size - 1)
+        Q = np.empty((s.size, self.n)); QP = np.empty_like(Q); QPP = np.empty_like(Q)
+        P, DP, DDP = self.geometry.evaluate(s)
+        for m in range(s.size):
+            k = int(i[m])
+            if s[m] == ls[k]:
+                Q[m], QP[m], QPP[m] = LQ[k], LQP[k], LQPP[k]
+                continue
+            q = self._solve(s[m], P[m], self._predict(LQ[k], LQP[k], LQPP[k], s[m] - ls[k]))
+            Q[m] = q
+            QP[m], QPP[m] = self._checked_derivatives(s[m], DP[m], DDP[m], q)
+        return Q, QP, QPP
 
     def qpp_left(self, s, q, qp):
         """q'' of the piece behind s (s-), given q and q' there (continuous); equal to the value
@@ -74,7 +125,7 @@ class SplinePath(JointPath):
 class CartesianPath(JointPath):
     """A tool path tracked by IK. `source` (the path file) prefixes every error."""
 
-    def __init__(self, robot, geometry, q_seed, name="cartesian", source=""):
+    def __init__(self, robot, geometry, q_seed, name="cartesian", source="", fixed_joint=None):
         self.robot, self.geometry, self.name, self.source = robot, geometry, name, source
         self.n = robot.nq
         self.breakpoints = np.asarray(geometry.breakpoints, dtype=float)
@@ -83,6 +134,10 @@ class CartesianPath(JointPath):
         q0 = np.asarray(q_seed, dtype=float)
         if q0.shape != (self.n,):
             raise self._error(f"IK seed has {q0.size} values, the robot has {self.n} joints")
+        self.fixed_joint = fixed_joint
+        self._free = np.array([j for j in range(self.n) if robot.joint_names[j] != fixed_joint], int)
+        self.redundant = self._free.size > 6
+        self._lattice = None
         # first solve from the seed (may need many iterations); later ones continue from here
         self._q_start = self._solve(0.0, geometry.evaluate([0.0])[0][0], q0, max_iter=200)
 
@@ -94,15 +149,16 @@ class CartesianPath(JointPath):
         """Newton iterations (pinocchio log6 error, frame Jacobian) to the pose at s."""
         model, data, fid = self.robot.model, self._data, self.robot.tool_frame_id
         target = pin.SE3(self.geometry.rotation, p)
-        square = self.n == 6
+        square = self._free.size == 6
+        q = np.array(q, dtype=float)
         for _ in range(max_iter):
             pin.framesForwardKinematics(model, data, q)
             err = pin.log6(data.oMf[fid].actInv(target)).vector  # in the tool frame
             if np.linalg.norm(err) < IK_TOL:
                 break
-            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)[:, self._free]
             try:
-                q = q + (np.linalg.solve(J, err) if square else np.linalg.lstsq(J, err, rcond=None)[0])
+                q[self._free] += np.linalg.solve(J, err) if square else np.linalg.lstsq(J, err, rcond=None)[0]
             except np.linalg.LinAlgError:
                 raise self._error(f"the Jacobian is singular at s = {s:.6f} (a kinematic singularity)") from None
         else:
@@ -118,13 +174,15 @@ class CartesianPath(JointPath):
     def _derivatives(self, dp, ddp, q):
         """q' and q'' from the Jacobian and the classical-acceleration drift; returns J too."""
         model, data, fid = self.robot.model, self._data, self.robot.tool_frame_id
-        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:, self._free]
         twist = np.concatenate([dp, np.zeros(3)])  # fixed orientation: zero angular rate
-        Jinv = np.linalg.inv(J) if self.n == 6 else np.linalg.pinv(J)   # one factorisation, two solves
-        qp = Jinv @ twist
+        Jinv = np.linalg.inv(J) if self._free.size == 6 else np.linalg.pinv(J)   # one factorisation, two solves
+        qp = np.zeros(self.n)
+        qp[self._free] = Jinv @ twist
         pin.forwardKinematics(model, data, q, qp, np.zeros(self.n))
         drift = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
-        qpp = Jinv @ (np.concatenate([ddp, np.zeros(3)]) - drift)
+        qpp = np.zeros(self.n)
+        qpp[self._free] = Jinv @ (np.concatenate([ddp, np.zeros(3)]) - drift)
         return qp, qpp, J
 
     def evaluate(self, s, anchors=None):
@@ -136,6 +194,8 @@ class CartesianPath(JointPath):
         s = np.atleast_1d(np.asarray(s, dtype=float))
         if s.size and (s.min() < 0 or s.max() > 1):
             raise self._error("path positions must lie in [0, 1]")
+        if self.redundant:
+            return self._from_lattice(s)
         order = np.argsort(s, kind="stable")
         a_s = np.zeros(0) if anchors is None else np.asarray(anchors[0], float)
         a_i = np.searchsorted(a_s, s, side="right") - 1 if a_s.size else np.full(s.size, -1)
@@ -161,7 +221,7 @@ class CartesianPath(JointPath):
         solve_idx = np.nonzero(np.asarray(restart, int) < 0)[0] if targets.size else np.zeros(0, int)
         P, DP, DDP = self.geometry.evaluate(targets[solve_idx]) if solve_idx.size else (None, None, None)
         Q = np.empty((s.size, self.n)); QP = np.empty_like(Q); QPP = np.empty_like(Q)
-        Js = np.empty((solve_idx.size, 6, self.n))
+        Js = np.empty((solve_idx.size, 6, self._free.size))
         q, qp, qpp, s_prev = self._q_start.copy(), None, None, 0.0
         m = 0
         for i, st in enumerate(targets):
@@ -185,6 +245,46 @@ class CartesianPath(JointPath):
                 raise self._error(f"the path meets a kinematic singularity at s = {targets[solve_idx[bad[0]]]:.6f}")
         return Q, QP, QPP
 
+    def _walk_lattice(self):
+        """The continuation over s = 0, LATTICE_STEP, ..., 1 from the seed's solution (once)."""
+        if self._lattice is None:
+            ls = np.linspace(0.0, 1.0, int(round(1.0 / LATTICE_STEP)) + 1)
+            P, DP, DDP = self.geometry.evaluate(ls)
+            Q = np.empty((ls.size, self.n)); QP = np.empty_like(Q); QPP = np.empty_like(Q)
+            q, qp, qpp = self._q_start.copy(), None, None
+            for i in range(ls.size):
+                q = self._solve(ls[i], P[i], self._predict(q, qp, qpp, LATTICE_STEP if i else 0.0))
+                qp, qpp = self._checked_derivatives(ls[i], DP[i], DDP[i], q)
+                Q[i], QP[i], QPP[i] = q, qp, qpp
+            self._lattice = (ls, Q, QP, QPP)
+        return self._lattice
+
+    def _checked_derivatives(self, s, dp, ddp, q):
+        try:
+            qp, qpp, J = self._derivatives(dp, ddp, q)
+        except np.linalg.LinAlgError:
+            raise self._error(f"the path meets a kinematic singularity at s = {s:.6f}") from None
+        sv = np.linalg.svd(J, compute_uv=False)
+        if sv[-1] < 1e-6 * sv[0]:
+            raise self._error(f"the path meets a kinematic singularity at s = {s:.6f}")
+        return qp, qpp
+
+    def _from_lattice(self, s):
+        """A redundant path: each s one predictor + Newton step from the lattice point below it."""
+        ls, LQ, LQP, LQPP = self._walk_lattice()
+        i = np.clip(np.searchsorted(ls, s, side="right") - 1, 0, ls.size - 1)
+        Q = np.empty((s.size, self.n)); QP = np.empty_like(Q); QPP = np.empty_like(Q)
+        P, DP, DDP = self.geometry.evaluate(s)
+        for m in range(s.size):
+            k = int(i[m])
+            if s[m] == ls[k]:
+                Q[m], QP[m], QPP[m] = LQ[k], LQP[k], LQPP[k]
+                continue
+            q = self._solve(s[m], P[m], self._predict(LQ[k], LQP[k], LQPP[k], s[m] - ls[k]))
+            Q[m] = q
+            QP[m], QPP[m] = self._checked_derivatives(s[m], DP[m], DDP[m], q)
+        return Q, QP, QPP
+
     def qpp_left(self, s, q, qp):
         """q'' from the piece behind s (module docstring); only breakpoints differ from evaluate."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -206,7 +306,7 @@ class CartesianPath(JointPath):
         return self._data.oMf[self.robot.tool_frame_id].translation.copy()
 
 
-PATH_TYPES = ("stadium", "polyline", "joint-waypoints")
+PATH_TYPES = ("stadium", "polyline", "circle", "joint-waypoints")
 WAYPOINT_KEYS = ("type", "name", "description", "waypoints_deg")
 LIMIT_SAMPLES = 2001  # s samples at which a joint-space spline is held against the joint limits
 
@@ -247,10 +347,25 @@ def _seed(table: dict, where: str, robot) -> np.ndarray:
     return q0
 
 
+def _fixed_joint(table: dict, where: str, robot):
+    """Field 'ik_fixed_joint': a joint of a redundant arm held at its seed value, or None."""
+    name = table.get("ik_fixed_joint")
+    if name is None:
+        return None
+    if not isinstance(name, str) or name not in robot.joint_names:
+        raise PathError(f"{where}: field 'ik_fixed_joint' must name a joint of {robot.name} "
+                        f"({', '.join(robot.joint_names)}), got {name!r}")
+    if robot.nq <= 6:
+        raise PathError(f"{where}: field 'ik_fixed_joint' is for redundant arms (more than 6 joints); "
+                        f"{robot.name} has {robot.nq}")
+    return name
+
+
 def _cartesian(path_file: FsPath, table: dict, where: str, robot, name: str) -> CartesianPath:
-    make = stadium_from_table if table["type"] == "stadium" else polyline_from_table
-    geom = make(table, where)
-    return CartesianPath(robot, geom, _seed(table, where, robot), name=name, source=str(path_file))
+    make = {"stadium": stadium_from_table, "polyline": polyline_from_table, "circle": circle_from_table}[table["type"]]
+    fixed = _fixed_joint(table, where, robot)
+    geom = make({k: v for k, v in table.items() if k != "ik_fixed_joint"}, where)
+    return CartesianPath(robot, geom, _seed(table, where, robot), name=name, source=str(path_file), fixed_joint=fixed)
 
 
 def _waypoints(table: dict, where: str, robot, name: str) -> SplinePath:
@@ -291,7 +406,7 @@ def load_path(path_file, robot):
     name = table.get("name", path_file.stem)
     if not isinstance(name, str):
         raise PathError(f"{where}: field 'name' must be a string, got {name!r}")
-    if kind in ("stadium", "polyline"):
+    if kind in ("stadium", "polyline", "circle"):
         return _cartesian(path_file, table, where, robot, name)
     if kind == "joint-waypoints":
         return _waypoints(table, where, robot, name)

@@ -17,6 +17,7 @@ import pinocchio as pin
 from ..errors import RobotFileError
 from ..locations import robots_dir
 from .curves import TorqueSpeedCurve
+from .urdf_check import captured_stderr, check_urdf
 
 TORQUE_MODES = ("constant", "speed-dependent", "continuous")
 FRICTION_MODES = ("none", "coulomb", "full")
@@ -159,7 +160,7 @@ def _resolve(name_or_path) -> Path:
 
 
 # --- field validation ------------------------------------------------------------------------
-ROBOT_KEYS = ("name", "description", "urdf", "tool_frame", "default_path")
+ROBOT_KEYS = ("name", "description", "urdf", "tool_frame", "default_path", "locked_joints", "massless_links")
 DRIVE_KEYS = ("description", "gear_ratio", "rotor_inertia", "max_speed_rpm", "acceleration_curve",
               "continuous_curve", "viscous_friction", "coulomb_friction", "motor_viscous_friction",
               "motor_coulomb_friction", "acceleration_limit")
@@ -279,16 +280,67 @@ def _is_file(path: Path) -> bool:
         return False
 
 
-def _build_model(urdf: Path, where: str) -> pin.Model:
-    """The pinocchio model of the URDF that field 'urdf' of `where` names."""
+def _build_model(urdf: Path, where: str, massless=()) -> pin.Model:
+    """The pinocchio model of the URDF that field 'urdf' of `where` names, after the checks of
+    urdf_check.py; urdfdom's own stderr lines are captured, never shown."""
+    check_urdf(urdf, set(massless), where)
     named = f"{urdf} (field 'urdf' of {where})"
-    try:
-        model = pin.buildModelFromUrdf(str(urdf))
-    except Exception as exc:  # pinocchio raises plain ValueError/RuntimeError on bad XML
-        raise RobotFileError(f"{named}: pinocchio could not read the URDF ({exc})") from None
-    if model.nq != model.nv or any(model.joints[i].nq != 1 for i in range(1, model.njoints)):
-        raise RobotFileError(f"{named}: only chains of 1-DoF revolute/prismatic joints are supported")
+    with captured_stderr() as err:
+        try:
+            model = pin.buildModelFromUrdf(str(urdf))
+        except Exception as exc:  # pinocchio raises plain ValueError/RuntimeError on bad XML
+            model, why = None, str(exc)
+    if model is None:
+        extra = " ".join(err[0].split()) if err and err[0].strip() else ""
+        raise RobotFileError(f"{named}: pinocchio could not read the URDF ({' '.join(why.split())}"
+                             f"{'; ' + extra[:300] if extra else ''})")
     return model
+
+
+def _check_chain(model: pin.Model, urdf: Path, where: str):
+    if model.nq != model.nv or any(model.joints[i].nq != 1 for i in range(1, model.njoints)):
+        raise RobotFileError(f"{urdf} (field 'urdf' of {where}): only chains of 1-DoF revolute/prismatic joints "
+                             "are supported (lock the others with locked_joints)")
+
+
+def _massless(head: dict, where: str):
+    """Field 'massless_links' of [robot]: URDF links meant to have no mass (urdf_check.py)."""
+    names = head.get("massless_links", [])
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise RobotFileError(f"{where}: field 'massless_links' must be a list of link names, got {names!r}")
+    return names
+
+
+def _lock_joints(model: pin.Model, head: dict, where: str, urdf: Path) -> pin.Model:
+    """Field 'locked_joints' of [robot]: joints of the URDF that are not part of the path (gripper
+    fingers, a tool changer): a list of names (held at 0) or a table name = position (rad or m).
+    They are removed from the model (pinocchio.buildReducedModel), their links kept rigidly at
+    that position, so [[joints]] lists only the others."""
+    spec = head.get("locked_joints")
+    if spec is None:
+        return model
+    if isinstance(spec, list):
+        spec = {name: 0.0 for name in spec}
+    if not isinstance(spec, dict) or not spec:
+        raise RobotFileError(f"{where}: field 'locked_joints' must be a list of joint names or a table "
+                             "name = position, got {spec!r}")
+    names = [model.names[i] for i in range(1, model.njoints)]
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in spec.items():
+        if not isinstance(name, str) or name not in names:
+            raise RobotFileError(f"{where}: field 'locked_joints' names {name!r}, not a moving joint of "
+                                 f"{urdf.name} ({', '.join(names)})")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise RobotFileError(f"{where}: field 'locked_joints': the position of {name!r} must be a finite number, got {value!r}")
+        jid = model.getJointId(name)
+        if model.joints[jid].nq != 1:
+            raise RobotFileError(f"{where}: field 'locked_joints': {name!r} is not a 1-DoF joint")
+        q_ref[model.joints[jid].idx_q] = float(value)
+        ids.append(jid)
+    if len(ids) == len(names):
+        raise RobotFileError(f"{where}: field 'locked_joints' locks every moving joint of {urdf.name}")
+    return pin.buildReducedModel(model, ids, q_ref)
 
 
 # --- one drive ------------------------------------------------------------------------------
@@ -407,7 +459,9 @@ def load_robot(name_or_path) -> Robot:
     _check_keys(head, ROBOT_KEYS, hw)
     tool_frame = _field(head, "tool_frame", hw, kind=str)
     urdf = _urdf_path(head, folder, hw)
-    model = _build_model(urdf, hw)
+    massless = _massless(head, hw)
+    model = _lock_joints(_build_model(urdf, hw, massless), head, hw, urdf)
+    _check_chain(model, urdf, hw)
     motors = _motor_tables(doc, where)
     joints = doc.get("joints")
     if not isinstance(joints, list) or not joints:

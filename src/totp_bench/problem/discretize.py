@@ -17,8 +17,9 @@ arrives there, used by the interpolation scheme) in `qpp_left`. The jump itself 
 `junction_jumps`. A segment never straddles a junction, so each segment's rows use its own
 piece's one-sided q'' at both of its ends.
 
-Velocity reversals (where some q'_j changes sign: the joint stops and turns, and its Coulomb
-friction jumps from +Fc to -Fc, a jump of the torque along the path) are grid points too, located
+Velocity reversals (where some q'_j of a joint with Coulomb friction changes sign: the joint stops
+and turns, and its friction jumps from +Fc to -Fc, a jump of the torque along the path) are grid
+points too, located
 by regula falsi on the exact q'_j to REVERSAL_TOL in s, and moved onto like the junctions; the
 problem gives them one-sided friction signs (problem.py). Without them a segment across a
 reversal has an O(Delta) torque error under either scheme, which a check at any rate can step over.
@@ -115,6 +116,13 @@ def force_points(s, forced):
     return s, moved, len(extra)
 
 
+def coulomb_joints(path):
+    """Mask of the joints whose reversals matter: those with Coulomb friction (a reversal of a
+    joint without it changes no torque); None (all) for a path that knows no robot."""
+    robot = getattr(path, "robot", None)
+    return None if robot is None else np.asarray(robot.coulomb, float) > 0
+
+
 def velocity_reversals(path, s, q, qp, qpp, joints=None):
     """The s where some q'_j changes sign between consecutive points (module docstring); joints:
     a mask of the joints to look at (default all)."""
@@ -151,7 +159,7 @@ def velocity_reversals(path, s, q, qp, qpp, joints=None):
 def _with_forced(path, s, q, qp, qpp, info, reversals=None):
     """The points with the junctions and velocity reversals among them, re-evaluated where moved;
     reversals None: located between these points."""
-    rev = velocity_reversals(path, s, q, qp, qpp) if reversals is None else np.asarray(reversals, float)
+    rev = velocity_reversals(path, s, q, qp, qpp, coulomb_joints(path)) if reversals is None else np.asarray(reversals, float)
     forced = np.concatenate([np.asarray(path.breakpoints, float), rev])
     s2, moved, inserted = force_points(s, forced)
     if moved.any() or s2.size != s.size:
@@ -240,7 +248,7 @@ def selective(path, epsilon=PAPER_EPSILON, sigma=PAPER_SIGMA, target_points=None
     q, qp, qpp = path.evaluate(s_c)
     # velocity reversals located on the fine candidate grid become candidates and forced points of
     # the march (edges of its pieces, like the junctions): the thresholds still hold around them
-    rev = velocity_reversals(path, s_c, q, qp, qpp)
+    rev = velocity_reversals(path, s_c, q, qp, qpp, coulomb_joints(path))
     if rev.size:
         rq, rqp, rqpp = path.evaluate(rev, anchors=(s_c, q, qp, qpp))
         order = np.argsort(np.concatenate([s_c, rev]), kind="stable")

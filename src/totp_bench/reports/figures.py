@@ -75,8 +75,11 @@ def torques(problem, s, sd, outdir, label):
         ax.plot(t[order], -lim[order, j], "r--", lw=0.8)
         ax.plot(t[grid], tq[grid, j], ".", ms=2, color="k", label="grid points")
         ax.set_ylabel(f"joint {j + 1} [N m]")
-    for ax in np.ravel(axes)[-2:]:
+    for ax in np.ravel(axes)[n:]:
+        ax.set_visible(False)                     # an odd number of joints leaves one panel empty
+    for ax in np.ravel(axes)[max(0, n - 2):n]:
         ax.set_xlabel("t [s]")
+        ax.xaxis.set_tick_params(labelbottom=True)
     np.ravel(axes)[0].legend(fontsize=7)
     fig.suptitle(f"Joint torques of {label}")
     return _save(fig, Path(outdir) / f"torques_{_slug(label)}.png")

@@ -8,7 +8,7 @@ import pandas as pd
 
 from ..experiments.paper import published
 from .markdown import header, table
-from .report import LIMITATIONS
+from .report import limitations
 from .tables import prepare, scenario_tables
 
 COLS = ["first_success_episode", "convergence_episode", "computation_time", "return", "execution_time"]
@@ -120,5 +120,5 @@ def reproduce_report(frame, which="all") -> str:
     parts.append("## All runs, per scenario and grid (our extra rows included)\n")
     for sub, tab in scenario_tables(frame):
         parts.append(f"### {sub}\n\n{table(tab)}\n")
-    parts.append(LIMITATIONS)
+    parts.append(limitations(frame))
     return "\n".join(parts)

@@ -1,15 +1,16 @@
 """report.md of a sweep (`totp-bench compare`, `totp-bench reproduce`): a header table, one table
 per scenario and grid (each preceded by a one-line title), then known limitations."""
 
+from ..errors import RobotFileError
+from ..model.robot import load_robot
 from .markdown import header, table
 from .tables import scenario_tables
 
-LIMITATIONS = """## Known limitations
+GSK_NOTE = ("a GSK-RB03A1-*class* model assembled from public data (reference sheet), not the paper's "
+            "identified robot: absolute execution times and returns differ from the paper's; compare "
+            "percentages, not absolute values")
 
-- The robot is a GSK-RB03A1-*class* model assembled from public data (reference sheet), not the
-  paper's identified robot: absolute execution times and returns differ from the paper's; compare
-  percentages, not absolute values.
-- Every solver of a table solves the same discrete model, its scheme in the title: collocation
+LIMITATIONS = """- Every solver of a table solves the same discrete model, its scheme in the title: collocation
   (the paper's: each segment's limits at its start; between grid points the checker at the
   controller rate reports the O(Delta) error) or interpolation (the limits at both ends of every
   segment; O(Delta^2)). "at grid pts %" is the check of what the solvers were asked to satisfy;
@@ -17,19 +18,40 @@ LIMITATIONS = """## Known limitations
   certification tolerance (0.5 % without one); "certified" the runs certified by refinement.
 - Rows marked not exact (toppra, socp under viscous friction or speed-dependent limits) solve a
   conservative convex inner approximation of the scenario.
-- scp and casadi find local optima of the nonconvex problem. The greedy methods (NI-like,
-  reachability, toppra) are optimal only where the greedy condition x + 2 Delta u_hi(x)
-  nondecreasing holds; on the reference grids it fails at a few points, costing 1.6e-5 of T at
-  N = 527 (4e-3 at N = 60). reachability reports this as status "feasible" with a certified
-  lower bound on T (T_lower_bound); every scp/casadi optimum found so far lies above it.
+- "optimal" is a proven claim: reachability's greedy pass where its condition holds, else its
+  interior-point profile with a Lagrangian certificate (T_lower_bound); toppra, scp and casadi
+  keep "optimal" only within 1e-7 of that bound. The greedy methods (NI-like, NIGM, toppra) are
+  above the optimum where the greedy condition fails (reference, 527 points: 2e-7; PUMA 560,
+  60 points, tight corners: 4.8 %).
 - Computation times are wall-clock on the machine in the header, one process per run; the paper's
   were MATLAB R2018b on an i7 at 3.4 GHz.
 """
+
+
+def robot_notes(names) -> str:
+    """One line per robot of the results: what its model is (robot.toml's description)."""
+    lines = []
+    for name in names:
+        if name == "gsk_rb03a1":
+            lines.append(f"- The robot gsk_rb03a1 is {GSK_NOTE}.")
+            continue
+        try:
+            desc = load_robot(name).description or "no description in its robot.toml"
+        except RobotFileError as exc:
+            desc = f"its robot file no longer loads ({exc})"
+        lines.append(f"- The robot {name}: {desc}.")
+    return "\n".join(lines)
 
 
 def sweep_report(frame, title="totp-bench comparison") -> str:
     parts = [header(title)]
     for sub, tab in scenario_tables(frame):
         parts.append(f"## {sub}\n\n{table(tab)}\n")
-    parts.append(LIMITATIONS)
+    parts.append(limitations(frame))
     return "\n".join(parts)
+
+
+def limitations(frame) -> str:
+    """The known-limitations section: one line per robot of the results, then the general ones."""
+    robots = sorted(frame["robot"].dropna().astype(str).unique()) if "robot" in frame else []
+    return "## Known limitations\n\n" + "\n".join(x for x in (robot_notes(robots), LIMITATIONS) if x)

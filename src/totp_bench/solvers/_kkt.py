@@ -281,11 +281,11 @@ def lagrangian_bound(y, lam, lo, hi, dl, w, rows):
 
 
 # --- the problem's rows in the stage form above --------------------------------------------
-def stage_rows(problem):
+def stage_rows(problem, near=None):
     """(alpha, beta0, gamma0, beta1, gamma1, delta) of every segment k < N-1 (module docstring):
     the collocation rows of point k, plus for the interpolation scheme the far-end rows (the
     coefficients of segment k at s_{k+1}, DiscreteProblem.rows(side="behind"))."""
-    A, B, G, D, _ = problem.rows()
+    A, B, G, D = (near or problem.rows())[:4]       # near: problem.rows() when the caller has it
     A, B, G, D = (np.ascontiguousarray(z[:-1]) for z in (A, B, G, D))
     Z = np.zeros_like(A)
     if not problem.interpolation:
@@ -304,23 +304,51 @@ def max_violation(y, dl, rows):
     return float(c.max()) if c.size else 0.0
 
 
-def polish(problem, sd_start, hi, lo=None, tol=1e-12):
-    """Interior point from sd_start and the certificate on the box [lo, hi] (lo = 0 by default).
-    Returns dict(sd, T, converged, iterations, T_lower_bound (nan if no certificate), convex,
-    max_violation, rows)."""
+def near_rows(rows, dl, profiles, margin):
+    """The rows within `margin` of active (c > -margin, rows are O(1)) at any of the profiles,
+    packed per segment and padded with inert rows (c = -1). Dropping the others is exact for the
+    certificate (their multiplier is 0) as long as the final profile holds every row, which
+    polish checks."""
+    A = rows[0]
+    N1, R = A.shape
+    keep = np.zeros((N1, R), bool)
+    c = np.empty((N1, R)); g0 = np.empty((N1, R)); g1 = np.empty((N1, R))
+    for y in profiles:
+        _rows_eval(np.ascontiguousarray(y, dtype=float), dl, rows, c, g0, g1)
+        keep |= c > -margin
+    width = max(1, int(keep.sum(1).max()))
+    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]
+    kept = np.take_along_axis(keep, order, 1)
+    out = [np.ascontiguousarray(np.where(kept, np.take_along_axis(z, order, 1), 0.0)) for z in rows[:5]]
+    out.append(np.ascontiguousarray(np.where(kept, np.take_along_axis(rows[5], order, 1), -1.0)))
+    return tuple(out)
+
+
+def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6, near=None):
+    """Interior point from sd_start on the rows near active (near_rows; while the result
+    violates a dropped row, again with the rows near active at that result too), and the certificate on the box [lo, hi] (lo = 0 by
+    default). Returns dict(sd, T, converged, iterations, T_lower_bound (nan without a
+    certificate), convex, max_violation over every row)."""
     s = problem.s
     dl = np.diff(s)
-    rows = stage_rows(problem)
+    rows = stage_rows(problem, near)
     y0 = np.ascontiguousarray(sd_start, dtype=float)
     T0 = float(np.sum(2.0 * dl / (y0[:-1] + y0[1:])))
     w = (problem.N - 1) / T0
-    y, lam, it, ok = interior_point(y0, dl, rows, w, tol)
+    profiles = [y0]
+    for _ in range(4):
+        red = near_rows(rows, dl, profiles, margin)
+        y, lam, it, ok = interior_point(y0, dl, red, w, tol)
+        viol = max_violation(y, dl, rows)
+        if not ok or viol <= 1e-9:
+            break
+        profiles.append(y)
     T = float(np.sum(2.0 * dl / (y[:-1] + y[1:])))
     out = dict(sd=y, T=T, converged=bool(ok), iterations=int(it), T_lower_bound=float("nan"),
-               convex=False, max_violation=max_violation(y, dl, rows), rows=rows)
+               convex=False, max_violation=viol)
     if ok:
         lo = np.zeros(problem.N) if lo is None else np.asarray(lo, float)
-        bound, convex = lagrangian_bound(y, lam, lo, np.asarray(hi, float), dl, w, rows)
+        bound, convex = lagrangian_bound(y, lam, lo, np.asarray(hi, float), dl, w, red)
         out["convex"] = bool(convex)
         if convex:
             out["T_lower_bound"] = float(bound / w)

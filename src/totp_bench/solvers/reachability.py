@@ -484,13 +484,14 @@ def certified_bound(problem, sd):
     point started at the feasible profile sd and the Lagrangian certificate of _kkt on the box
     [lo, U] of the collocation rows (which every profile of either scheme satisfies). Returns
     dict(T_lower_bound (nan without a certificate), sd, T, converged, convex) as _kkt.polish."""
-    tables = split_rows(*problem.rows()[:4])
+    near = problem.rows()
+    tables = split_rows(*near[:4])
     klo, khi, kb, _ = controllable_sets(problem.s, problem.sd_velocity_limit, *tables, 1e-10, 200)
     if kb >= 0:
         return dict(T_lower_bound=float("nan"), converged=False, convex=False)
     hi = upper_profile(problem.s, klo, khi, tables[0], tables[1])
     lo = klo if not problem.interpolation else None
-    return polish(problem, sd, hi, lo)
+    return polish(problem, sd, hi, lo, near=near)
 
 
 PROOF_RTOL = 1e-7   # a local method's "optimal" stands when its T is within this of the certified bound
@@ -557,7 +558,8 @@ class Reachability(Solver):
         if problem.interpolation:
             return self._solve_segments(problem, t0)
         try:
-            tables = split_rows(*problem.rows()[:4])
+            near = problem.rows()
+            tables = split_rows(*near[:4])
         except ProblemError as exc:
             return failed(self.name, problem, "failed", str(exc))
         t1 = time.perf_counter()
@@ -577,7 +579,7 @@ class Reachability(Solver):
         hi = upper_profile(problem.s, klo, khi, tables[0], tables[1])
         if self.settings.exact:
             t2 = time.perf_counter()
-            res = polish(problem, sd, hi, klo)
+            res = polish(problem, sd, hi, klo, near=near)
             times["solve_time"] += time.perf_counter() - t2
             sol = self._polished(problem, sd, res, extras, times)
             if sol is not None:
