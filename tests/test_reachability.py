@@ -205,19 +205,25 @@ PUMA_CORNERS = dict(robot="puma560", path="paths/puma560_tight_blends.toml", dis
 @pytest.fixture(scope="module")
 def greedy_failing(small_problem):
     """Problems where the greedy-optimality condition fails, with the T pinned from this solver
-    (casadi agrees to 1e-9): PUMA 60-point corners (greedy 4.8 % / 4.1 % above) and the
-    uniform 60-point reference."""
+    (casadi agrees to 1e-8) and how far the greedy pass alone is above it (measured): PUMA 60-point
+    corners (4.8 % / 4.1 %), UR5 triangle at 200 points (1.1e-4), xArm 7 square at 60 points
+    (4.2 %), and the uniform 60-point reference."""
     from totp_bench.locations import project_root
     corners = {k: v for k, v in PUMA_CORNERS.items()}
     corners["path"] = str(project_root() / corners["path"])
-    return {"puma-convex": (build(Scenario(**corners, torque="constant", friction="none")), 1.2476714945),
-            "puma-full": (build(Scenario(**corners)), 1.2681647168),
-            "reference-60": (small_problem, None)}
+    paths = project_root() / "paths"
+    return {"puma-convex": (build(Scenario(**corners, torque="constant", friction="none")), 1.2476714945, 0.04),
+            "puma-full": (build(Scenario(**corners)), 1.2681647168, 0.04),
+            "ur5-triangle": (build(Scenario(robot="ur5", path=str(paths / "ur5_triangle.toml"),
+                                            discretisation="uniform", points=200)), 0.500063025748, 1e-4),
+            "xarm7-square": (build(Scenario(robot="xarm7", path=str(paths / "xarm7_square.toml"),
+                                            discretisation="uniform", points=60)), 0.830245496579, 0.04),
+            "reference-60": (small_problem, None, 0.0)}
 
 
-@pytest.mark.parametrize("case", ["puma-convex", "puma-full", "reference-60"])
+@pytest.mark.parametrize("case", ["puma-convex", "puma-full", "ur5-triangle", "xarm7-square", "reference-60"])
 def test_exact_reachability_equals_casadi_and_is_certified(case, greedy_failing):
-    problem, pinned = greedy_failing[case]
+    problem, pinned, greedy_excess = greedy_failing[case]
     greedy = make_solver("reachability", {"exact": False}).solve(problem)
     sol = make_solver("reachability").solve(problem)
     ref = make_solver("casadi").solve(problem)
@@ -228,7 +234,7 @@ def test_exact_reachability_equals_casadi_and_is_certified(case, greedy_failing)
     assert T_of(sol) <= T_of(greedy)
     if pinned is not None:
         assert T_of(sol) == pytest.approx(pinned, rel=1e-9)
-        assert T_of(greedy) > 1.04 * T_of(sol)
+    assert T_of(greedy) > (1 + greedy_excess) * T_of(sol)
     rep = check_profile(problem.robot, problem.path, sol.s, sol.sd, problem.torque, problem.friction)
     assert rep.max_grid_violation_pct < 1e-6, rep.grid_torque_pct
 

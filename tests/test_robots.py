@@ -223,3 +223,33 @@ def test_check_robot_without_a_path(tmp_path, capsys):
     toml.write_text(toml.read_text().replace('default_path = "path.toml"\n', ""))
     assert main(["check-robot", "--robot", str(bare)]) == 0
     assert "no path: the path check is skipped" in capsys.readouterr().out
+
+
+# --- the independent check on every shipped robot and path --------------------------------------
+def shipped_cases():
+    """(robot, path file or None for its default) of every shipped robot and every file of paths/
+    (named after its robot)."""
+    from totp_bench.locations import project_root
+    cases = [(name, None) for name in list_robots()]
+    for f in sorted((project_root() / "paths").glob("*.toml")):
+        robot = next((r for r in list_robots() if f.name.startswith(r + "_")), None)
+        assert robot is not None, f"{f.name}: no robot of that name"
+        cases.append((robot, str(f)))
+    return cases
+
+
+@pytest.mark.parametrize("robot_name, path_file", shipped_cases())
+def test_check_from_fresh_files_agrees_at_the_grid_points(robot_name, path_file):
+    """reachability at 60 uniform points, then the checker on a robot and path loaded afresh (as
+    `totp-bench check` does): within 1e-6 % of every limit at the grid points (issue 9 target)."""
+    from totp_bench.evaluation import check_profile
+    from totp_bench.model.path import load_path
+    from totp_bench.problem.scenario import Scenario, build, load_scenario_path
+    from totp_bench.solvers import make_solver
+    p = build(Scenario(robot=robot_name, path=path_file, discretisation="uniform", points=60))
+    sol = make_solver("reachability").solve(p)
+    assert sol.ok, sol.reason
+    robot = load_robot(robot_name)
+    path = load_scenario_path(robot, path_file)
+    rep = check_profile(robot, path, sol.s, sol.sd, p.torque, p.friction)
+    assert rep.max_grid_violation_pct <= 1e-6, (robot_name, path_file, rep.grid_torque_pct)

@@ -81,12 +81,12 @@ def check_urdf(urdf: Path, massless, where: str):
     if unknown:
         raise RobotFileError(f"{where}: field 'massless_links' names {unknown[0]!r}, not a link of {urdf.name}")
     for name, link in links.items():
-        _inertial(link, f"{urdf.name}: link '{name}'", name in massless)
+        _inertial(link, f"{urdf}: link '{name}'", name in massless)
     for joint in root.iter("joint"):
         jtype, jname = joint.get("type"), joint.get("name")
         if jtype not in MOVING:
             continue
-        jn = f"{urdf.name}: joint '{jname}'"
+        jn = f"{urdf}: joint '{jname}'"
         axis = joint.find("axis")
         if axis is not None:
             parts = (axis.get("xyz") or "").split()
@@ -103,12 +103,14 @@ def check_urdf(urdf: Path, massless, where: str):
                 raise RobotFileError(f"{jn}: <limit> lower = {lo:g} is above upper = {hi:g}")
         child = joint.find("child")
         cname = child.get("link") if child is not None else None
+        if cname not in links:
+            raise RobotFileError(f"{jn}: its <child link> {cname!r} is not a link of the URDF")
         if cname in massless:
             continue
-        inert = _inertial(links[cname], f"{urdf.name}: link '{cname}'", False) if cname in links else None
+        inert = _inertial(links[cname], f"{urdf}: link '{cname}'", False)
         if inert is None or inert[0] <= 0:
             what = "has no <inertial>" if inert is None else "has mass 0"
-            raise RobotFileError(f"{urdf.name}: link '{cname}' (moved by joint '{jname}') {what}; give its mass and "
+            raise RobotFileError(f"{urdf}: link '{cname}' (moved by joint '{jname}') {what}; give its mass and "
                                  f"inertia, or list it in massless_links of {where} if it is meant to be massless")
 
 
