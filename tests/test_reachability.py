@@ -244,10 +244,10 @@ def test_the_certificate_refuses_a_nonconvex_lagrangian():
     multiplier: its Hessian -lambda / Delta outweighs T's, so no bound is claimed."""
     from totp_bench.solvers._kkt import lagrangian_bound
     dl = np.array([0.01, 0.01])
-    z = np.zeros((2, 1))
-    rows = (np.array([[-1.0], [0.0]]), z, z, z, z, np.array([[-1.0], [-1.0]]))
+    z = np.zeros(2)
+    rows = (np.array([0, 1]), np.array([-1.0, 0.0]), z, z, z, z, np.array([-1.0, -1.0]))
     y = np.array([0.0, 1.0, 0.0])
-    bound, convex = lagrangian_bound(y, np.array([[1.0], [0.0]]), np.zeros(3), np.full(3, 2.0), dl, 1.0, rows)
+    bound, convex = lagrangian_bound(y, np.array([1.0, 0.0]), np.zeros(3), np.full(3, 2.0), dl, 1.0, rows)
     assert not convex and bound == -math.inf
-    bound, convex = lagrangian_bound(y, np.zeros((2, 1)), np.zeros(3), np.full(3, 2.0), dl, 1.0, rows)
+    bound, convex = lagrangian_bound(y, np.zeros(2), np.zeros(3), np.full(3, 2.0), dl, 1.0, rows)
     assert convex and bound <= 2 * 0.01 / 1.0 * 2

@@ -9,10 +9,10 @@ Problem (paper eqs. 16-17, methods.md section 2), in y_k = sd_k with y_0 = y_{N-
 Collocation rows (every limit at (s_k, sd_k, u_k)) have beta1 = gamma1 = 0; the interpolation
 scheme adds each segment's far-end rows (u_k at s_{k+1}, beta0 = gamma0 = 0). Every row touches
 (y_k, y_{k+1}) only, so the Newton matrix H + J' diag(lambda/s) J is tridiagonal and one
-iteration costs O(N R). The interior point (slacks s, multipliers lambda, barrier mu from 1e-4
-to 1e-13, fraction to the boundary, a full step whenever it lowers the KKT error, else
-backtracking on an l1-penalty barrier merit, a tridiagonal LDL' with a diagonal shift where H is
-indefinite) starts from a feasible profile. T is scaled by (N-1)/T_start, so that each step's
+iteration costs O(N R). The interior point (slacks s, multipliers lambda, barrier mu 1e-4, then
+1e-13 in one jump, fraction to the boundary, backtracking on the KKT error, else on an l1-penalty barrier
+merit, a tridiagonal LDL' with a diagonal shift where H is indefinite) starts from a feasible
+profile. T is scaled by (N-1)/T_start, so that each step's
 term is O(1) like the rows: with T scaled to O(1) in total the barrier swamped the objective at
 N = 527 and the method stalled.
 
@@ -37,25 +37,23 @@ import numpy as np
 from numba import njit
 
 TAU = 0.995        # fraction to the boundary
-MU0 = 1e-4
+MU0 = 1e-4         # first barrier parameter (T is scaled to O(1) per step, the rows are O(1))
 MU_MIN = 1e-13
 MAX_ITER = 300
 
 
+# --- the rows, flat: row m belongs to segment seg[m] -------------------------------------------
 @njit(cache=True)
 def _rows_eval(y, dl, rows, c, g0, g1):
-    """c (N-1, R) and its partial derivatives w.r.t. y_k (g0) and y_{k+1} (g1), in place."""
-    A, B0, G0, B1, G1, D = rows
-    N1, R = A.shape
-    for k in range(N1):
+    """c_m and its partial derivatives w.r.t. y_k (g0) and y_{k+1} (g1), k = seg[m], in place."""
+    seg, A, B0, G0, B1, G1, D = rows
+    for m in range(seg.size):
+        k = seg[m]
         a0, a1 = y[k], y[k + 1]
-        h = 0.5 / dl[k]
-        for r in range(R):
-            a = A[k, r] * h
-            c[k, r] = (a * (a1 * a1 - a0 * a0) + (B0[k, r] * a0 + G0[k, r]) * a0
-                       + (B1[k, r] * a1 + G1[k, r]) * a1 + D[k, r])
-            g0[k, r] = 2.0 * (B0[k, r] - a) * a0 + G0[k, r]
-            g1[k, r] = 2.0 * (B1[k, r] + a) * a1 + G1[k, r]
+        a = A[m] * 0.5 / dl[k]
+        c[m] = a * (a1 * a1 - a0 * a0) + (B0[m] * a0 + G0[m]) * a0 + (B1[m] * a1 + G1[m]) * a1 + D[m]
+        g0[m] = 2.0 * (B0[m] - a) * a0 + G0[m]
+        g1[m] = 2.0 * (B1[m] + a) * a1 + G1[m]
 
 
 @njit(cache=True)
@@ -76,16 +74,15 @@ def _objective(y, dl, w):
 
 
 @njit(cache=True)
-def _constraint_curvature(lam, dl, rows):
-    """The diagonal of sum lambda_kr Hess c_kr (constant in y)."""
-    A, B0, G0, B1, G1, D = rows
-    N1, R = A.shape
-    dc = np.zeros(N1 + 1)
-    for k in range(N1):
-        for r in range(R):
-            a = A[k, r] / dl[k]
-            dc[k] += lam[k, r] * (2.0 * B0[k, r] - a)
-            dc[k + 1] += lam[k, r] * (2.0 * B1[k, r] + a)
+def _constraint_curvature(lam, dl, rows, N):
+    """The diagonal of sum lambda_m Hess c_m (constant in y)."""
+    seg, A, B0, G0, B1, G1, D = rows
+    dc = np.zeros(N)
+    for m in range(seg.size):
+        k = seg[m]
+        a = A[m] / dl[k]
+        dc[k] += lam[m] * (2.0 * B0[m] - a)
+        dc[k + 1] += lam[m] * (2.0 * B1[m] + a)
     return dc
 
 
@@ -121,73 +118,79 @@ def _ldl_solve(p, l, b):
 
 
 @njit(cache=True)
-def _kkt_error(grad, c, g0, g1, s, lam, mu):
-    """max(|dual residual| on the interior variables, |c + s|, |s lambda - mu|)."""
+def _kkt_error(grad, seg, c, g0, g1, s, ds, lam, dlam, a_p, a_d, mu):
+    """max(|dual residual| on the interior variables, |c + s|, |s lambda - mu|) at the slacks
+    s + a_p ds and multipliers lam + a_d dlam (c, g0, g1 already at the primal point)."""
     N = grad.size
-    N1, R = c.shape
     rd = grad.copy()
     rp = 0.0
     rc = 0.0
-    for k in range(N1):
-        for r in range(R):
-            rd[k] += lam[k, r] * g0[k, r]
-            rd[k + 1] += lam[k, r] * g1[k, r]
-            rp = max(rp, abs(c[k, r] + s[k, r]))
-            rc = max(rc, abs(s[k, r] * lam[k, r] - mu))
+    for m in range(seg.size):
+        k = seg[m]
+        lm = lam[m] + a_d * dlam[m]
+        sm = s[m] + a_p * ds[m]
+        rd[k] += lm * g0[m]
+        rd[k + 1] += lm * g1[m]
+        rp = max(rp, abs(c[m] + sm))
+        rc = max(rc, abs(sm * lm - mu))
     return max(np.max(np.abs(rd[1:N - 1])), rp, rc)
 
 
 @njit(cache=True)
-def _merit(f, c, s, mu, nu):
-    """l1-penalty barrier merit f - mu sum log s + nu |c + s|_1."""
+def _merit(f, c, s, ds, a_p, mu, nu):
+    """l1-penalty barrier merit f - mu sum log s + nu |c + s|_1 at the slacks s + a_p ds."""
     v = f
-    N1, R = c.shape
-    for k in range(N1):
-        for r in range(R):
-            v += nu * abs(c[k, r] + s[k, r]) - mu * math.log(s[k, r])
+    for m in range(c.size):
+        sm = s[m] + a_p * ds[m]
+        v += nu * abs(c[m] + sm) - mu * math.log(sm)
     return v
 
 
 @njit(cache=True)
-def interior_point(y0, dl, rows, w, tol):
+def interior_point(y0, dl, rows, w, tol, trace=np.zeros((0, 5))):
     """KKT point of the problem of the module docstring from y0 (y0[0], y0[-1] kept: the ends);
-    w scales T to O(1) per step. Returns (y, lam, iterations, converged)."""
+    w scales T to O(1) per step; trace (optional, rows per iteration): mu, KKT error, primal and
+    dual step, 1 if a step lowered the KKT error. Returns (y, lam, iterations, converged)."""
     N = y0.size
-    N1, R = rows[0].shape
+    seg = rows[0]
+    M = seg.size
     y = y0.copy()
-    c = np.empty((N1, R)); g0 = np.empty((N1, R)); g1 = np.empty((N1, R))
-    ct = np.empty((N1, R)); g0t = np.empty((N1, R)); g1t = np.empty((N1, R))
+    c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
+    ct = np.empty(M); g0t = np.empty(M); g1t = np.empty(M)
+    zero = np.zeros(M)
     _rows_eval(y, dl, rows, c, g0, g1)
     f, grad, h = _objective(y, dl, w)
     mu = MU0
     s = np.maximum(-c, 1e-2)
     lam = mu / s
     nu = 10.0
+    ds = np.empty(M)
+    dlam = np.empty(M)
+    err = _kkt_error(grad, seg, c, g0, g1, s, zero, lam, zero, 0.0, 0.0, mu)
     for it in range(MAX_ITER):
-        err = _kkt_error(grad, c, g0, g1, s, lam, mu)
         if err <= max(10.0 * mu, tol):
             if mu <= MU_MIN and err <= tol:
                 return y, lam, it, True
-            mu = max(MU_MIN, min(0.2 * mu, mu ** 1.5))
+            mu = MU_MIN     # one jump: measured faster than 0.2 mu or mu^1.5 steps (bench_exact.py cases)
+            err = _kkt_error(grad, seg, c, g0, g1, s, zero, lam, zero, 0.0, 0.0, mu)
             continue
         # the tridiagonal Newton matrix (H + J' Sigma J) on y_1..y_{N-2}
-        dc = _constraint_curvature(lam, dl, rows)
-        d = dc.copy()
+        d = _constraint_curvature(lam, dl, rows, N)
         e = np.zeros(N - 1)
         rhs = -grad
         for k in range(N - 1):
             d[k] += h[k]
             d[k + 1] += h[k]
             e[k] += h[k]
-        for k in range(N1):
-            for r in range(R):
-                sig = lam[k, r] / s[k, r]
-                d[k] += sig * g0[k, r] * g0[k, r]
-                d[k + 1] += sig * g1[k, r] * g1[k, r]
-                e[k] += sig * g0[k, r] * g1[k, r]
-                q = sig * (c[k, r] + s[k, r]) + mu / s[k, r]
-                rhs[k] -= g0[k, r] * q
-                rhs[k + 1] -= g1[k, r] * q
+        for m in range(M):
+            k = seg[m]
+            sig = lam[m] / s[m]
+            d[k] += sig * g0[m] * g0[m]
+            d[k + 1] += sig * g1[m] * g1[m]
+            e[k] += sig * g0[m] * g1[m]
+            q = sig * (c[m] + s[m]) + mu / s[m]
+            rhs[k] -= g0[m] * q
+            rhs[k + 1] -= g1[m] * q
         dd = d[1:N - 1].copy()
         ee = e[1:N - 2].copy()
         scale = 1.0 + np.abs(dd)
@@ -200,45 +203,63 @@ def interior_point(y0, dl, rows, w, tol):
             p, l, pmin = _ldl(dd + shift * scale, ee)
         dy = np.zeros(N)
         dy[1:N - 1] = _ldl_solve(p, l, rhs[1:N - 1])
-        ds = np.empty((N1, R))
-        dlam = np.empty((N1, R))
         ap = 1.0
         ad = 1.0
-        for k in range(N1):
-            for r in range(R):
-                jd = g0[k, r] * dy[k] + g1[k, r] * dy[k + 1]
-                ds[k, r] = -(c[k, r] + s[k, r]) - jd
-                dlam[k, r] = lam[k, r] / s[k, r] * (jd + c[k, r] + s[k, r]) - lam[k, r] + mu / s[k, r]
-                if ds[k, r] < 0.0:                # fraction to the boundary: s, lambda, y > 0
-                    ap = min(ap, -TAU * s[k, r] / ds[k, r])
-                if dlam[k, r] < 0.0:
-                    ad = min(ad, -TAU * lam[k, r] / dlam[k, r])
+        for m in range(M):
+            k = seg[m]
+            jd = g0[m] * dy[k] + g1[m] * dy[k + 1]
+            ds[m] = -(c[m] + s[m]) - jd
+            dlam[m] = lam[m] / s[m] * (jd + c[m] + s[m]) - lam[m] + mu / s[m]
+            if ds[m] < 0.0:                       # fraction to the boundary: s, lambda, y > 0
+                ap = min(ap, -TAU * s[m] / ds[m])
+            if dlam[m] < 0.0:
+                ad = min(ad, -TAU * lam[m] / dlam[m])
         for k in range(1, N - 1):
             if dy[k] < 0.0:
                 ap = min(ap, -TAU * y[k] / dy[k])
-        # a step that lowers the KKT error is taken (Newton on the perturbed KKT system);
-        # otherwise backtracking on the l1-penalty barrier merit
-        lam_t = lam + ad * dlam
-        yt = y + ap * dy
-        _rows_eval(yt, dl, rows, ct, g0t, g1t)
-        ft, gradt, ht = _objective(yt, dl, w)
-        if _kkt_error(gradt, ct, g0t, g1t, s + ap * ds, lam_t, mu) > 0.99 * err:
-            nu = max(nu, 1.1 * np.max(lam_t) + 1.0)
-            m0 = _merit(f, c, s, mu, nu)
+        # backtracking on the KKT error (primal and dual step scaled together): the first step
+        # that lowers it is taken; if none does in 8 halvings, backtracking on the l1-penalty
+        # barrier merit from the full step
+        lowered = False
+        a_p, a_d = ap, ad
+        err_t = err
+        for _ in range(8):
+            yt = y + a_p * dy
+            _rows_eval(yt, dl, rows, ct, g0t, g1t)
+            ft, gradt, ht = _objective(yt, dl, w)
+            err_t = _kkt_error(gradt, seg, ct, g0t, g1t, s, ds, lam, dlam, a_p, a_d, mu)
+            if err_t <= (1.0 - 1e-4 * a_p) * err:
+                lowered = True
+                break
+            a_p *= 0.5
+            a_d *= 0.5
+        if lowered:
+            ap, ad = a_p, a_d
+        else:
+            nu = max(nu, 1.1 * np.max(lam + ad * dlam) + 1.0)
+            m0 = _merit(f, c, s, ds, 0.0, mu, nu)
+            yt = y + ap * dy
+            _rows_eval(yt, dl, rows, ct, g0t, g1t)
+            ft, gradt, ht = _objective(yt, dl, w)
             for _ in range(30):
-                if _merit(ft, ct, s + ap * ds, mu, nu) <= m0 + 1e-12 * abs(m0):
+                if _merit(ft, ct, s, ds, ap, mu, nu) <= m0 + 1e-12 * abs(m0):
                     break
                 ap *= 0.5
                 yt = y + ap * dy
                 _rows_eval(yt, dl, rows, ct, g0t, g1t)
                 ft, gradt, ht = _objective(yt, dl, w)
+            err_t = _kkt_error(gradt, seg, ct, g0t, g1t, s, ds, lam, dlam, ap, ad, mu)
+        if it < trace.shape[0]:
+            trace[it, 0], trace[it, 1], trace[it, 2], trace[it, 3], trace[it, 4] = mu, err, ap, ad, lowered
         y = yt
-        s = s + ap * ds
-        lam = lam_t
+        for m in range(M):
+            s[m] += ap * ds[m]
+            lam[m] += ad * dlam[m]
         c, ct = ct, c
         g0, g0t = g0t, g0
         g1, g1t = g1t, g1
         f, grad, h = ft, gradt, ht
+        err = err_t
     return y, lam, MAX_ITER, False
 
 
@@ -250,30 +271,28 @@ def lagrangian_bound(y, lam, lo, hi, dl, w, rows):
     N = y.size
     top = np.maximum(hi, y)
     _, _, h = _objective(top, dl, w)
-    dc = _constraint_curvature(lam, dl, rows)
-    d = np.zeros(N)
+    d = _constraint_curvature(lam, dl, rows, N)
     e = np.zeros(N - 1)
     for k in range(N - 1):
         d[k] += h[k]
         d[k + 1] += h[k]
         e[k] += h[k]
-    for k in range(N):
-        d[k] += dc[k]
     if N > 2:
         _, _, pmin = _ldl(d[1:N - 1].copy(), e[1:N - 2].copy())
         if pmin < 0.0:
             return -math.inf, False
     f, grad, _ = _objective(y, dl, w)
-    N1, R = rows[0].shape
-    c = np.empty((N1, R)); g0 = np.empty((N1, R)); g1 = np.empty((N1, R))
+    seg = rows[0]
+    M = seg.size
+    c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
     _rows_eval(y, dl, rows, c, g0, g1)
     L = f
     gl = grad.copy()
-    for k in range(N1):
-        for r in range(R):
-            L += lam[k, r] * c[k, r]
-            gl[k] += lam[k, r] * g0[k, r]
-            gl[k + 1] += lam[k, r] * g1[k, r]
+    for m in range(M):
+        k = seg[m]
+        L += lam[m] * c[m]
+        gl[k] += lam[m] * g0[m]
+        gl[k + 1] += lam[m] * g1[m]
     for k in range(1, N - 1):
         width = max(top[k] - y[k], y[k] - min(lo[k], y[k]))
         L -= abs(gl[k]) * width
@@ -282,53 +301,49 @@ def lagrangian_bound(y, lam, lo, hi, dl, w, rows):
 
 # --- the problem's rows in the stage form above --------------------------------------------
 def stage_rows(problem, near=None):
-    """(alpha, beta0, gamma0, beta1, gamma1, delta) of every segment k < N-1 (module docstring):
-    the collocation rows of point k, plus for the interpolation scheme the far-end rows (the
-    coefficients of segment k at s_{k+1}, DiscreteProblem.rows(side="behind"))."""
-    A, B, G, D = (near or problem.rows())[:4]       # near: problem.rows() when the caller has it
-    A, B, G, D = (np.ascontiguousarray(z[:-1]) for z in (A, B, G, D))
+    """(seg, alpha, beta0, gamma0, beta1, gamma1, delta), flat, of every segment k < N-1 (module
+    docstring): the collocation rows of point k, plus for the interpolation scheme the far-end
+    rows (the coefficients of segment k at s_{k+1}, DiscreteProblem.rows(side="behind"));
+    near: problem.rows() when the caller has it."""
+    A, B, G, D = (near or problem.rows())[:4]
+    A, B, G, D = (z[:-1] for z in (A, B, G, D))
     Z = np.zeros_like(A)
-    if not problem.interpolation:
-        return (A, B, G, Z, Z, D)
-    Ab, Bb, Gb, Db, _ = problem.rows(side="behind")
-    Ab, Bb, Gb, Db = (np.ascontiguousarray(z[1:]) for z in (Ab, Bb, Gb, Db))
-    cat = lambda a, b: np.ascontiguousarray(np.concatenate([a, b], axis=1))
-    return (cat(A, Ab), cat(B, Z), cat(G, Z), cat(Z, Bb), cat(Z, Gb), cat(D, Db))
+    parts = [(A, B, G, Z, Z, D)]
+    if problem.interpolation:
+        Ab, Bb, Gb, Db, _ = problem.rows(side="behind")
+        parts.append((Ab[1:], Z, Z, Bb[1:], Gb[1:], Db[1:]))
+    N1 = A.shape[0]
+    cols = [np.concatenate([p[i] for p in parts], axis=1) for i in range(6)]
+    seg = np.repeat(np.arange(N1), cols[0].shape[1])
+    return (seg,) + tuple(np.ascontiguousarray(c.ravel()) for c in cols)
 
 
 def max_violation(y, dl, rows):
-    """The largest c_kr(y) (rows are O(1)): <= 0 for a feasible profile."""
-    N1, R = rows[0].shape
-    c = np.empty((N1, R)); g0 = np.empty((N1, R)); g1 = np.empty((N1, R))
+    """The largest c_m(y) (rows are O(1)): <= 0 for a feasible profile."""
+    M = rows[0].size
+    c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
     _rows_eval(np.ascontiguousarray(y, dtype=float), dl, rows, c, g0, g1)
-    return float(c.max()) if c.size else 0.0
+    return float(c.max()) if M else 0.0
 
 
 def near_rows(rows, dl, profiles, margin):
-    """The rows within `margin` of active (c > -margin, rows are O(1)) at any of the profiles,
-    packed per segment and padded with inert rows (c = -1). Dropping the others is exact for the
-    certificate (their multiplier is 0) as long as the final profile holds every row, which
-    polish checks."""
-    A = rows[0]
-    N1, R = A.shape
-    keep = np.zeros((N1, R), bool)
-    c = np.empty((N1, R)); g0 = np.empty((N1, R)); g1 = np.empty((N1, R))
+    """The rows within `margin` of active (c > -margin, rows are O(1)) at any of the profiles.
+    Dropping the others is exact for the certificate (their multiplier is 0) as long as the final
+    profile holds every row, which polish checks."""
+    M = rows[0].size
+    keep = np.zeros(M, bool)
+    c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
     for y in profiles:
         _rows_eval(np.ascontiguousarray(y, dtype=float), dl, rows, c, g0, g1)
         keep |= c > -margin
-    width = max(1, int(keep.sum(1).max()))
-    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]
-    kept = np.take_along_axis(keep, order, 1)
-    out = [np.ascontiguousarray(np.where(kept, np.take_along_axis(z, order, 1), 0.0)) for z in rows[:5]]
-    out.append(np.ascontiguousarray(np.where(kept, np.take_along_axis(rows[5], order, 1), -1.0)))
-    return tuple(out)
+    return tuple(np.ascontiguousarray(z[keep]) for z in rows)
 
 
 def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6, near=None):
     """Interior point from sd_start on the rows near active (near_rows; while the result
-    violates a dropped row, again with the rows near active at that result too), and the certificate on the box [lo, hi] (lo = 0 by
-    default). Returns dict(sd, T, converged, iterations, T_lower_bound (nan without a
-    certificate), convex, max_violation over every row)."""
+    violates a dropped row, again with the rows near active at that result too), and the
+    certificate on the box [lo, hi] (lo = 0 by default). Returns dict(sd, T, converged,
+    iterations, T_lower_bound (nan without a certificate), convex, max_violation over every row)."""
     s = problem.s
     dl = np.diff(s)
     rows = stage_rows(problem, near)

@@ -1,0 +1,96 @@
+"""Exact reachability (issue 9): where the greedy pass is not provably optimal, the interior point
+and Lagrangian certificate of solvers/_kkt.py. Per case: the greedy pass alone (exact = False,
+TOPP-RA's answer) and the full solver, median of REPEAT solves after WARMUP (numba compilation
+not counted), against casadi's T (IPOPT, one solve).
+
+Targets: T equal to casadi's to 1e-7 (relative) on every case; total time at most 5 ms at
+N = 527 and 20 ms at N = 2000 on the reference.
+
+Run: python benchmarks/bench_exact.py   (writes results/exact/exact.md and exact.csv)"""
+
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from totp_bench.evaluation.metrics import execution_time
+from totp_bench.locations import project_root
+from totp_bench.problem.scenario import Scenario, build
+from totp_bench.provenance import provenance
+from totp_bench.solvers import make_solver
+
+PATHS = project_root() / "paths"
+CASES = {
+    "reference, 527 selective": Scenario(),
+    "reference, 2000 uniform": Scenario(discretisation="uniform", points=2000),
+    "reference, 527 selective, interpolation": Scenario(scheme="interpolation"),
+    "PUMA 560 tight corners, 60 uniform": Scenario(robot="puma560", path=str(PATHS / "puma560_tight_blends.toml"),
+                                                   discretisation="uniform", points=60),
+    "UR5 triangle, 200 uniform": Scenario(robot="ur5", path=str(PATHS / "ur5_triangle.toml"),
+                                          discretisation="uniform", points=200),
+    "xArm 7 square, 60 uniform": Scenario(robot="xarm7", path=str(PATHS / "xarm7_square.toml"),
+                                          discretisation="uniform", points=60),
+    "xArm 7 square, 527 selective": Scenario(robot="xarm7", path=str(PATHS / "xarm7_square.toml")),
+}
+WARMUP = 3
+REPEAT = 25
+
+
+def _commit():
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=project_root(), timeout=10).stdout.strip() or "?"
+    except (OSError, subprocess.SubprocessError):
+        return "?"
+
+
+def timed(solver, problem):
+    for _ in range(WARMUP):
+        solver.solve(problem)
+    sols = [solver.solve(problem) for _ in range(REPEAT)]
+    return sols[-1], statistics.median(s.computation_time for s in sols)
+
+
+def main(out=project_root() / "results" / "exact"):
+    rows = []
+    for name, sc in CASES.items():
+        p = build(sc)
+        greedy, t_greedy = timed(make_solver("reachability", {"exact": False}), p)
+        exact, t_exact = timed(make_solver("reachability"), p)
+        ref = make_solver("casadi").solve(p)
+        T = execution_time(exact.s, exact.sd)
+        rows.append({"case": name, "N": p.N, "scheme": p.scheme, "status": exact.status,
+                     "T [s]": T, "T / casadi - 1": T / execution_time(ref.s, ref.sd) - 1,
+                     "greedy T / T - 1": execution_time(greedy.s, greedy.sd) / T - 1,
+                     "certified gap": exact.extras.get("optimality_gap", float("nan")),
+                     "IP iterations": exact.extras.get("kkt_iterations", 0),
+                     "greedy [ms]": 1e3 * t_greedy, "total [ms]": 1e3 * t_exact,
+                     "casadi status": ref.status})
+        print(rows[-1], file=sys.stderr)
+    df = pd.DataFrame(rows)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out / "exact.csv", index=False)
+    prov = provenance()
+    fmt = {"T [s]": "{:.9f}", "T / casadi - 1": "{:.1e}", "greedy T / T - 1": "{:.2e}", "certified gap": "{:.1e}",
+           "greedy [ms]": "{:.2f}", "total [ms]": "{:.2f}"}
+    lines = ["# Exact reachability: the greedy pass, the interior point and its certificate", "",
+             f"benchmarks/bench_exact.py, median of {REPEAT} solves after {WARMUP} warm-ups; commit "
+             f"{_commit()}, {prov['cpu']}, {prov['date_utc']}", "",
+             "| " + " | ".join(df.columns) + " |", "|" + "---|" * len(df.columns)]
+    for _, r in df.iterrows():
+        lines.append("| " + " | ".join(fmt.get(c, "{}").format(r[c]) for c in df.columns) + " |")
+    ref527 = df.iloc[0]["total [ms]"]
+    ref2000 = df.iloc[1]["total [ms]"]
+    worst = df["T / casadi - 1"].abs().max()
+    lines += ["", f"Targets: |T / casadi - 1| <= 1e-7 on every case: {'met' if worst <= 1e-7 else 'NOT met'} "
+              f"(worst {worst:.1e}); total <= 5 ms at N = 527: {'met' if ref527 <= 5 else 'NOT met'} ({ref527:.2f} ms); "
+              f"<= 20 ms at N = 2000: {'met' if ref2000 <= 20 else 'NOT met'} ({ref2000:.2f} ms)."]
+    (out / "exact.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
