@@ -1,5 +1,10 @@
 """NI-like and NIGM (paper section 4.4; methods.md section 1).
 
+Guarantees. NI-like: a rest-to-rest profile that holds every limit at the grid points (both ends
+of every segment under interpolation), not the optimum where the greedy condition fails (it does
+not test it: status "feasible"). NIGM: the same on the N x M grid, neither the continuous nor
+the grid optimum (grid-dp is): status "feasible".
+
 NI-like, our reading of the paper's reference [29] (not public): numerical integration with the
 uniform-acceleration model (17)-(18) on the discretised path. (1) the maximum velocity curve per
 point; (2) a backward pass with maximum deceleration from (1, 0) and from every MVC point (the

@@ -1,6 +1,12 @@
 """Exact reachability: TOPP-RA's backward controllable sets and greedy forward pass (Pham & Pham,
 IEEE T-RO 34(3), 2018) on the shared collocation problem, with the
-sd-linear rows of speed-dependent torque and viscous friction kept exact (methods.md section 2).
+sd-linear rows of speed-dependent torque and viscous friction kept exact (methods.md section 2),
+and the exact optimum where the greedy pass is not provably optimal (_kkt.py).
+
+Guarantee: status "optimal" only with a proof for the problem solved (either scheme): the greedy
+pass's dominance where its condition holds everywhere, else the interior point's profile with a
+Lagrangian certificate within opt_tol (1e-9) of T; otherwise "feasible", with the certified bound
+or the reason the certificate does not hold.
 
 Model (paper eqs. 16-17): x = sd^2, y = sd, u_k constant on segment k, x_{k+1} = x_k + 2 Delta_k u_k,
 every limit imposed at (s_k, sd_k, u_k) as a canonical row alpha u + beta x + gamma y + delta <= 0
@@ -27,11 +33,16 @@ covering sweep over all upper rows). Every greedy state is verified to lie in K_
 torque kernel (problem/bounds.py) is asked once more for the u-interval of every (s_k, sd_k).
 
 Where the condition fails (it does on the reference grids, where the profile leaves the MVC and
-u_hi falls steeply because a joint's inertia term m_j is nearly zero), the greedy profile is
-still feasible but only near-optimal: it is returned with status "feasible" (setting
-greedy_failure = "failed" makes it a failure), the s at fault in the reason, and a certified
-lower bound on the optimum from a pointwise upper bound on every feasible profile
-(upper_profile), so the gap T / T_lower_bound - 1 is known.
+u_hi falls steeply because a joint's inertia term m_j is nearly zero; and by 4 % on coarse grids
+with tight corners), the greedy profile is feasible but not optimal. By default (exact = true) it
+is the start of the interior point of _kkt.py over the whole problem, whose profile is returned
+when it converges, holds every row and the kernel, and is no slower; "optimal" when the
+Lagrangian certificate holds (T within opt_tol of the certified bound). With exact = false (the
+greedy pass alone, TOPP-RA's answer) or where the interior point does not give a proven profile,
+the greedy profile is returned with status "feasible" (greedy_failure = "failed" makes it a
+failure), the s at fault in the reason, and a certified lower bound on the optimum from a
+pointwise upper bound on every feasible profile (upper_profile), so the gap T / T_lower_bound - 1
+is known.
 
 Interpolation scheme (problem.py): a segment's rows hold at both of its ends, so the stage
 conditions couple (y_k, y_{k+1}) through the far-end rows and are no longer quadratics in y_k
@@ -39,8 +50,10 @@ alone. There the controllable sets are computed on the segment intervals of boun
 (the exact rows of both ends, the far-end set found by bisection): hi_k is the largest x_k whose
 maximum deceleration lands in K_{k+1} (bisection, as _phase.max_x_reaching), lo_k the smallest
 x_k whose maximum acceleration reaches lo_{k+1}; the greedy pass is the same. Both passes assume
-interval-shaped sets, and the greedy-optimality condition is not checked there: the status is
-"feasible", never "optimal" (every step of the profile is verified against both ends' rows)."""
+interval-shaped sets, and the greedy-optimality condition is not checked there: the greedy
+profile (every step verified against both ends' rows) starts the interior point on the stacked
+rows of both ends, and its status is "optimal" only through the Lagrangian certificate (box:
+the collocation rows' upper profile, which every interpolation profile satisfies too)."""
 
 import math
 import time
@@ -542,7 +555,8 @@ class ReachabilitySettings(Settings):
 @register
 class Reachability(Solver):
     name = "reachability"
-    summary = "exact TOPP-RA-style reachability (backward controllable sets, greedy forward pass) with sd-linear rows"
+    summary = ("exact optimum: TOPP-RA-style controllable sets and greedy pass, then an interior point with a "
+               "Lagrangian certificate where the greedy pass is not provably optimal")
     capabilities = Capabilities(viscous_friction=True, speed_dependent_torque=True)
     Settings = ReachabilitySettings
 
