@@ -343,7 +343,8 @@ def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6, near=None):
     """Interior point from sd_start on the rows near active (near_rows; while the result
     violates a dropped row, again with the rows near active at that result too), and the
     certificate on the box [lo, hi] (lo = 0 by default). Returns dict(sd, T, converged,
-    iterations, T_lower_bound (nan without a certificate), convex, max_violation over every row)."""
+    iterations, T_lower_bound (nan without a certificate), convex, max_violation over every row,
+    box_bound: T of the box's top, the loose bound every feasible profile respects)."""
     s = problem.s
     dl = np.diff(s)
     rows = stage_rows(problem, near)
@@ -359,11 +360,14 @@ def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6, near=None):
             break
         profiles.append(y)
     T = float(np.sum(2.0 * dl / (y[:-1] + y[1:])))
+    hi = np.asarray(hi, float)
+    with np.errstate(divide="ignore"):
+        box = float(np.sum(2.0 * dl / (hi[:-1] + hi[1:])))   # T of the box's top: a bound too, a loose one
     out = dict(sd=y, T=T, converged=bool(ok), iterations=int(it), T_lower_bound=float("nan"),
-               convex=False, max_violation=viol)
+               convex=False, max_violation=viol, box_bound=box)
     if ok:
         lo = np.zeros(problem.N) if lo is None else np.asarray(lo, float)
-        bound, convex = lagrangian_bound(y, lam, lo, np.asarray(hi, float), dl, w, red)
+        bound, convex = lagrangian_bound(y, lam, lo, hi, dl, w, red)
         out["convex"] = bool(convex)
         if convex:
             out["T_lower_bound"] = float(bound / w)

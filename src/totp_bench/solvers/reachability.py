@@ -527,7 +527,9 @@ def proven(problem, sol: Solution) -> Solution:
             return sol
         why = f"T is {gap:.2e} (relative) above the certified lower bound {bound:.9f} s"
     else:
-        why = "no certified lower bound (the Lagrangian is not convex on the box of feasible profiles)"
+        box = res.get("box_bound", float("nan"))
+        why = ("no certificate (the Lagrangian is not convex on the box of feasible profiles)"
+               + (f"; the upper-profile bound leaves a gap of {T / box - 1:.2e}" if math.isfinite(box) else ""))
     sol.status = "feasible"
     sol.reason = f"{sol.solver}'s own test reports optimal, but it is not proven: {why}"
     return sol
@@ -642,7 +644,10 @@ class Reachability(Solver):
                 return Solution(self.name, problem.s.copy(), y, "optimal", exact=True, extras=extras,
                                 reason=f"greedy pass re-optimised by the interior point ({T_greedy / res['T'] - 1:.2e} "
                                        f"faster); certified lower bound within {max(gap, 0.0):.1e}", **times)
-        why = ("the Lagrangian is not convex on the box of feasible profiles" if not res["convex"]
+        if not res["convex"]:   # the loose certified bound: T of the upper profile
+            extras.update(T_lower_bound=res["box_bound"], optimality_gap=res["T"] / res["box_bound"] - 1.0)
+        why = ("the Lagrangian is not convex on the box of feasible profiles (upper-profile bound: at most "
+               f"{extras['optimality_gap']:.2e} above the optimum)" if not res["convex"]
                else f"the certified lower bound is {extras['optimality_gap']:.2e} below T")
         return Solution(self.name, problem.s.copy(), y, self.settings.greedy_failure, exact=True, extras=extras,
                         reason=f"interior-point KKT point ({T_greedy / res['T'] - 1:.2e} faster than the greedy pass), "
