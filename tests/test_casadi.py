@@ -76,5 +76,10 @@ def test_infeasible_input_is_reported_with_the_s(reference_problem, warm_start):
 
 
 def test_unknown_warm_start_is_a_failure_not_an_exception(one_joint_speed):
-    sol = make_solver("casadi", {"warm_start": "ni-like"}).solve(one_joint_speed)
+    from totp_bench.errors import SettingsError
+    from totp_bench.solvers import solver_class
+    with pytest.raises(SettingsError, match="setting warm_start = 'ni-like': use one of scp, socp, none"):
+        make_solver("casadi", {"warm_start": "ni-like"})
+    cls = solver_class("casadi")
+    sol = cls(cls.Settings(warm_start="ni-like")).solve(one_joint_speed)
     assert sol.status == "failed" and "warm_start" in sol.reason

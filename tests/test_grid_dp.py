@@ -127,5 +127,14 @@ def test_grid_dp_approaches_the_continuous_optimum(small_problem):
 
 
 def test_grid_dp_reports_bad_settings(small_problem):
-    assert solve(small_problem, levels=100, objective="speed").status == "failed"
-    assert solve(small_problem, levels=1).status == "failed"
+    """A bad value is refused where settings are made (--set, settings files), naming it; settings
+    built in Python are refused by the solve, with the same words."""
+    from totp_bench.errors import SettingsError
+    from totp_bench.solvers import solver_class
+    for bad in ({"objective": "speed"}, {"levels": 1}, {"terminal": "somewhere"}):
+        key = next(iter(bad))
+        with pytest.raises(SettingsError, match=f"setting {key} = "):
+            make_solver("grid-dp", bad)
+        cls = solver_class("grid-dp")
+        sol = cls(cls.Settings(**bad)).solve(small_problem)
+        assert sol.status == "failed" and f"setting {key} = " in sol.reason, sol.reason

@@ -3,13 +3,15 @@ problem (60 uniform points, 100 levels): it converges to a pinned share of the g
 above the faithful iavrl's, its trajectories pass the independent grid feasibility test and never
 beat grid-dp, the same seed gives the same run in another process, and bad settings are refused."""
 
+import dataclasses
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from totp_bench.solvers import make_solver
+from totp_bench.errors import SettingsError
+from totp_bench.solvers import make_solver, solver_class
 from test_grid_dp import grid_violations
 from test_learners import IAVRL_PCT_SEED0
 
@@ -92,5 +94,9 @@ def test_different_seeds_differ(small_problem, runs):
 def test_rejects_bad_settings(small_problem):
     for bad in ({"explore_pick": "middle"}, {"ties": "middle"}, {"epsilon": 1.5}, {"levels": 1},
                 {"convergence": "sometimes"}, {"patience": -1}):
-        sol = make_solver("iavrl-plus", bad).solve(small_problem)
-        assert sol.status == "failed" and sol.reason
+        key = next(iter(bad))
+        with pytest.raises(SettingsError, match=f"setting {key} = "):
+            make_solver("iavrl-plus", bad)
+        cls = solver_class("iavrl-plus")
+        sol = cls(dataclasses.replace(cls.Settings(), **bad)).solve(small_problem)
+        assert sol.status == "failed" and f"setting {key} = " in sol.reason, sol.reason

@@ -4,6 +4,7 @@ share of the grid optimum, runs are reproducible across processes, the terminal 
 followable, the per-state summaries of the Q store stay exact, and the Q store of a 527 x 2000 run
 is bounded well below 2 GB."""
 
+import dataclasses
 import subprocess
 import sys
 
@@ -12,7 +13,8 @@ import pytest
 from numba import njit
 
 from totp_bench.problem.scenario import Scenario, build
-from totp_bench.solvers import make_solver
+from totp_bench.errors import SettingsError
+from totp_bench.solvers import make_solver, solver_class
 from totp_bench.solvers._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, action_range, build_mdp, hits_terminal,
                                       is_tried, set_q, store_new, visit)
 from test_grid_dp import grid_violations
@@ -190,5 +192,9 @@ def test_every_reading_runs_and_stays_on_the_grid(name, reading, small_problem, 
 def test_learner_rejects_bad_settings(small_problem):
     for name, bad in [("iavrl", {"epsilon_means": "sometimes"}), ("iavrl", {"ties": "middle"}), ("iavrl", {"epsilon": 1.5}),
                       ("iavrl", {"levels": 1}), ("iql", {"convergence": "fixed-point"}), ("iavrl", {"patience": -1})]:
-        sol = make_solver(name, bad).solve(small_problem)
-        assert sol.status == "failed" and sol.reason
+        key = next(iter(bad))
+        with pytest.raises(SettingsError, match=f"setting {key} = "):       # --set and settings files
+            make_solver(name, bad)
+        cls = solver_class(name)                                            # settings built in Python
+        sol = cls(dataclasses.replace(cls.Settings(), **bad)).solve(small_problem)
+        assert sol.status == "failed" and f"setting {key} = " in sol.reason, sol.reason

@@ -105,6 +105,12 @@ def test_grid_path_is_the_problem_at_its_points(convex):
 
 
 def test_bad_settings_fail_cleanly(convex):
-    sol = make_solver("toppra", {"approximation": "none"}).solve(convex)
+    from totp_bench.errors import SettingsError
+    from totp_bench.solvers import solver_class
+    with pytest.raises(SettingsError, match="setting approximation = 'none'"):
+        make_solver("toppra", {"approximation": "none"})
+    with pytest.raises(SettingsError, match="setting passes = 0: must lie in"):
+        make_solver("toppra", {"passes": 0})
+    cls = solver_class("toppra")
+    sol = cls(cls.Settings(approximation="none")).solve(convex)
     assert sol.status == "failed" and "approximation" in sol.reason
-    assert dataclasses.asdict(make_solver("toppra").settings)["passes"] >= 1

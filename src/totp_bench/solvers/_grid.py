@@ -26,6 +26,7 @@ contiguous block of float32 values, one per action of its range, in a pool that 
 (never a dense N x M x M table). Per-state summaries kept up to date by `set_q`: the best tried
 action and its value, and the number of untried actions (a value of 0 = untried, Algorithm 1)."""
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -34,7 +35,7 @@ import numpy as np
 from numba import njit
 
 from ..problem.bounds import accel_bounds_arrays, far_ok
-from .base import Capabilities, Settings, Solution, Solver, failed
+from .base import Capabilities, Settings, Solution, Solver, failed, settings_problem
 from .ni_like import RANGE_TOL, grid_delta, level_floor, nigm_kernel  # NIGM's rounding, shared
 
 BYTES_PER_ENTRY = 4    # one float32 per action of a visited state (the tried flag is its bit pattern)
@@ -685,6 +686,12 @@ class GridLearner(Solver):
     capabilities = LEARNER_CAPABILITIES
     rule = RULE_IQL
 
+    @classmethod
+    def choices(cls) -> dict:
+        names = {f.name for f in dataclasses.fields(cls.Settings)}
+        return {**{k: v for k, v in _CHOICES.items() if k in names}, "convergence": cls.convergence_tests,
+                **cls.setting_choices}
+
     def hyper(self, st):
         return st.alpha, st.gamma, 0.0, False, False
 
@@ -692,20 +699,7 @@ class GridLearner(Solver):
         return EXPLORE_NONNEGATIVE
 
     def _check(self, st):
-        for key, allowed in _CHOICES.items():
-            if hasattr(st, key) and getattr(st, key) not in allowed:
-                return f"setting {key} = {getattr(st, key)!r}: use one of {', '.join(allowed)}"
-        if st.levels < 2:
-            return f"levels must be >= 2, got {st.levels}"
-        if st.max_episodes < 1:
-            return f"max_episodes must be >= 1, got {st.max_episodes}"
-        if not 0.0 <= st.epsilon <= 1.0:
-            return f"epsilon must lie in [0, 1], got {st.epsilon}"
-        if st.convergence not in self.convergence_tests:
-            return f"setting convergence = {st.convergence!r}: use one of {', '.join(self.convergence_tests)}"
-        if st.patience < 0:
-            return f"patience must be >= 0, got {st.patience}"
-        return ""
+        return settings_problem(type(self), st)     # the one table of valid values (base.RANGES)
 
     def solve(self, problem) -> Solution:
         st = self.settings

@@ -6,6 +6,7 @@ subclass registered with @register. A solver file holds its algorithm and nothin
 plotting, no file I/O, no CLI."""
 
 import dataclasses
+import math
 import tomllib
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -73,6 +74,11 @@ class Solver(ABC):
     summary: str = ""
     capabilities: Capabilities = Capabilities(False, False)
     Settings = Settings
+    setting_choices: dict = {}     # text settings: the values each accepts (settings_problem)
+
+    @classmethod
+    def choices(cls) -> dict:
+        return dict(cls.setting_choices)
 
     def __init__(self, settings=None):
         self.settings = settings if settings is not None else self.Settings()
@@ -110,6 +116,40 @@ def solver_class(name: str) -> type:
         return REGISTRY[name]
     except KeyError:
         raise SolverNotFound(f"unknown solver {name!r}; registered solvers: {', '.join(sorted(REGISTRY))}") from None
+
+
+# --- valid values of the settings: one table, used by make_settings (the settings files and --set)
+# and by the solvers' own checks (settings_problem) ---------------------------------------------
+MAX_LEVELS = 100_000          # M; the grid MDP holds about 32 B per (point, level): see MAX_GRID_CELLS
+MAX_GRID_CELLS = 50_000_000   # N x (M + 1) of a grid solver: about 1.6 GB of states and values
+MAX_EPISODES = 50_000_000     # the learning curve holds 16 B per episode: 0.8 GB
+RANGES = {   # numeric settings: finite, within [low, high]
+    "seed": (0, 2**32 - 1), "levels": (2, MAX_LEVELS), "max_episodes": (1, MAX_EPISODES),
+    "patience": (0, MAX_EPISODES), "epsilon": (0.0, 1.0), "alpha": (0.0, 1.0), "gamma": (0.0, 1.0),
+    "rho": (0.0, 1.0), "mu": (0.0, 1e6), "prior_reward": (0.0, 1e9), "prior_penalty": (0.0, 1e9),
+    "tol": (1e-16, 1.0), "opt_tol": (0.0, 1.0), "max_walk": (1, 100_000), "passes": (1, 100),
+    "clarabel_tol": (1e-16, 1.0), "clarabel_max_iter": (1, 100_000), "feas_tol": (0.0, 1.0),
+    "constr_viol_tol": (1e-16, 1.0), "max_iter": (1, 100_000), "rel_tol": (0.0, 1.0),
+    "tangent_floor": (0.0, 1.0),
+}
+
+
+def settings_problem(solver_cls, st) -> str:
+    """The first setting of `st` outside its valid values (RANGES, the solver's choices), as text
+    naming it; "" if none."""
+    choices = solver_cls.choices()
+    for f in dataclasses.fields(st):
+        v = getattr(st, f.name)
+        if f.name in choices and v not in choices[f.name]:
+            return f"setting {f.name} = {v!r}: use one of {', '.join(map(str, choices[f.name]))}"
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            continue
+        if not math.isfinite(v):
+            return f"setting {f.name} = {v!r}: must be a finite number"
+        lo, hi = RANGES.get(f.name, (-math.inf, math.inf))
+        if not lo <= v <= hi:
+            return f"setting {f.name} = {v!r}: must lie in [{lo:g}, {hi:g}]"
+    return ""
 
 
 # --- settings: defaults <- solvers/<name>.toml <- --set key=value ------------------------
@@ -165,11 +205,18 @@ def make_settings(name: str, overrides: dict | None = None, settings_file: Path 
             if key not in types:
                 raise SettingsError(f"{path}: unknown setting '{key}' for solver {name} (known: {', '.join(types)})")
             values[key] = _coerce(val, types[key], f"{path}: setting '{key}'")
+    where = {key: f"{path}: setting '{key}'" for key in values}
     for key, val in (overrides or {}).items():
         if key not in types:
             raise SettingsError(f"--set {key}=...: unknown setting for solver {name} (known: {', '.join(types)})")
         values[key] = _coerce(val, types[key], f"--set {key}")
-    return cls(**values)
+        where[key] = f"{key}={val} (--set or its own option)"
+    st = cls(**values)
+    bad = settings_problem(solver_class(name), st)
+    if bad:
+        key = bad.split()[1]
+        raise SettingsError(f"{where.get(key, f'solver {name} default')} (solver {name}): {bad}")
+    return st
 
 
 def make_solver(name: str, overrides: dict | None = None) -> Solver:

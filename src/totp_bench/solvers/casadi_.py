@@ -131,6 +131,7 @@ class Casadi(Solver):
     summary = "nonconvex NLP in (sd, u) with the exact rows, CasADi + IPOPT, warm-started from scp"
     capabilities = Capabilities(viscous_friction=True, speed_dependent_torque=True)
     Settings = CasadiSettings
+    setting_choices = {"warm_start": WARM_STARTS}
     warm_startable = True
 
     def solve(self, problem, warm=None) -> Solution:

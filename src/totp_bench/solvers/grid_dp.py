@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass
 
 from ._grid import LEARNER_CAPABILITIES, build_mdp, grid_dp_kernel, infeasible_at_rest
-from .base import Settings, Solution, Solver, failed, register
+from .base import Settings, Solution, Solver, failed, register, settings_problem
 
 OBJECTIVES = ("return", "time")
 TERMINALS = ("none", "prior", "braking")
@@ -31,13 +31,13 @@ class GridDP(Solver):
     summary = "methods.md 7: exact optimum of the N x M grid MDP (backward dynamic programming)"
     capabilities = LEARNER_CAPABILITIES
     Settings = GridDPSettings
+    setting_choices = {"objective": OBJECTIVES, "terminal": TERMINALS}
 
     def solve(self, problem) -> Solution:
         st = self.settings
-        if st.objective not in OBJECTIVES or st.terminal not in TERMINALS or st.levels < 2:
-            return failed(self.name, problem, "failed",
-                          f"need levels >= 2, objective in {OBJECTIVES}, terminal in {TERMINALS}; "
-                          f"got {st.levels}, {st.objective!r}, {st.terminal!r}")
+        bad = settings_problem(type(self), st)     # the one table of valid values (base.RANGES)
+        if bad:
+            return failed(self.name, problem, "failed", bad)
         k_rest = problem.infeasible_at_rest()
         if k_rest is not None:
             return infeasible_at_rest(self.name, problem, k_rest)

@@ -181,6 +181,7 @@ class IAVRLPlus(GridLearner):
     summary = "iavrl with a monotone (max) backup of the return-to-go and optimistic exploration (not the paper's)"
     Settings = IAVRLPlusSettings
     convergence_tests = ("no-better", "unchanged", "fixed-point")
+    setting_choices = {"explore_pick": _CHOICES["ties"]}
 
     def _check(self, st):
         if st.explore_pick not in _CHOICES["ties"]:

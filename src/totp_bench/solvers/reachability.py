@@ -561,6 +561,7 @@ class Reachability(Solver):
                "Lagrangian certificate where the greedy pass is not provably optimal")
     capabilities = Capabilities(viscous_friction=True, speed_dependent_torque=True)
     Settings = ReachabilitySettings
+    setting_choices = {"greedy_failure": GREEDY_FAILURE}
 
     def solve(self, problem) -> Solution:
         if self.settings.greedy_failure not in GREEDY_FAILURE:

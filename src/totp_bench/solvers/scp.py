@@ -30,7 +30,7 @@ import numpy as np
 from ..problem.profile import execution_time
 from .base import Capabilities, Settings, Solution, Solver, register
 from .reachability import proven
-from .socp import SOCP, SOCPSettings, Rows, clarabel_options, convex_model, make_feasible, tangent_bound
+from .socp import APPROXIMATIONS, SOCP, SOCPSettings, Rows, clarabel_options, convex_model, make_feasible, tangent_bound
 
 _SOLVED = "Solved"
 
@@ -73,6 +73,7 @@ class SCP(Solver):
     summary = "Debrouwere 2013: SCP (tangent of sqrt at the last iterate) from the socp solution; local optimum"
     capabilities = Capabilities(viscous_friction=True, speed_dependent_torque=True)
     Settings = SCPSettings
+    setting_choices = {"start_approximation": APPROXIMATIONS}
 
     def solve(self, problem) -> Solution:
         st = self.settings

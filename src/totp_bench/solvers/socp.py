@@ -340,6 +340,7 @@ class SOCP(Solver):
     summary = "Verscheure 2009: SOCP in b = sd^2 (cvxpy + Clarabel), tangent inner approximation of gamma > 0 rows"
     capabilities = Capabilities(viscous_friction=False, speed_dependent_torque=False)
     Settings = SOCPSettings
+    setting_choices = {"approximation": APPROXIMATIONS}
 
     def solve(self, problem) -> Solution:
         st = self.settings

@@ -216,6 +216,7 @@ class Toppra(Solver):
                "approximation of sd-linear rows")
     capabilities = Capabilities(viscous_friction=False, speed_dependent_torque=False)
     Settings = ToppraSettings
+    setting_choices = {"approximation": APPROXIMATIONS}
 
     def solve(self, problem) -> Solution:
         st = self.settings
