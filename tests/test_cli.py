@@ -69,7 +69,7 @@ BAD_INPUTS = {
     "unknown solver": (lambda tmp: ["--solver", "no-such-solver"], "registered solvers:"),
     "bad setting": (lambda tmp: ["--set", "levels=abc", "--solver", "nigm"], "--set levels"),
     "fractional integer setting": (lambda tmp: ["--set", "levels=500.7", "--solver", "nigm"], "--set levels"),
-    "zero points": (lambda tmp: ["--points", "0"], "at least 3"),
+    "zero points": (lambda tmp: ["--points", "0"], "N must lie in [3,"),
 }
 
 
@@ -95,7 +95,7 @@ def test_missing_field_names_file_and_field(tmp_path):
 
 
 def test_other_commands_reject_bad_input_cleanly(tmp_path):
-    for args, expected in ((["check", str(tmp_path)], "cannot be read"),
+    for args, expected in ((["check", str(tmp_path)], "a folder, not a trajectory file"),
                            (["compare", "--solvers", "nigm", "--torque", "bogus"], "--torque 'bogus'"),
                            (["compare", "--solvers", "nigm", "--set", "levels=x"], "--set levels"),
                            (["plot", str(tmp_path)], "no results.csv")):

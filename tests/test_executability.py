@@ -161,7 +161,7 @@ def test_an_impossible_tolerance_or_too_few_rounds_is_a_status_not_an_exception(
 
 
 def test_a_failing_solve_inside_certification_is_reported(n150):
-    res = run(n150["collocation"], make_solver("casadi", {"warm_start": "bogus"}), certify=TOL)
+    res = run(n150["collocation"], bad_casadi(), certify=TOL)
     assert res.solution.status == "failed" and not res.certification.certified
     assert "round 1" in res.certification.reason
 
@@ -254,7 +254,7 @@ def test_a_later_failing_round_keeps_the_last_checked_profile(n150):
         def solve(self, problem):
             _time.sleep(0.05)
             if problem.N > 150:
-                return make_solver("casadi", {"warm_start": "bogus"}).solve(problem)   # a failed Solution
+                return bad_casadi().solve(problem)   # a failed Solution
             return super().solve(problem)
 
     res = run(n150["collocation"], FailsOnRefinedPoints(), certify=TOL)
@@ -262,3 +262,10 @@ def test_a_later_failing_round_keeps_the_last_checked_profile(n150):
     assert res.solution.status == "uncertified" and res.problem.N == 150
     assert "round 2" in res.solution.reason and res.row["final_points"] == 150
     assert res.row["computation_time"] >= 0.1 and np.isfinite(res.row["execution_time"])
+
+
+def bad_casadi():
+    """A casadi whose solve fails (settings built in Python skip make_settings' check)."""
+    from totp_bench.solvers import solver_class
+    cls = solver_class("casadi")
+    return cls(cls.Settings(warm_start="bogus"))

@@ -34,14 +34,23 @@ def test_compare_writes_results_report_and_figures(tmp_path):
 
 
 def test_forced_failure_is_a_failed_row_and_the_sweep_goes_on(tmp_path):
+    """A run that fails for a reason other than its input (here: past --timeout) is a failed row
+    with its reason; the other runs go on; a rerun retries it unless --keep-failed."""
     out = tmp_path / "fail"
-    assert main(["compare", "--solvers", "nigm", "--points", "40", "--levels", "1,60", "--quiet", "--out", str(out)]) == 0
+    args = ["compare", "--solvers", "ni-like,iql", "--points", "40", "--levels", "2000", "--timeout", "1.5",
+            "--quiet", "--out", str(out)]
+    assert main(args) == 0
     df = pd.read_csv(out / "results.csv", keep_default_na=False)
     assert len(df) == 2
-    bad = df[df.grid_m == 1].iloc[0]
-    assert bad.status == "failed" and "levels" in bad.reason
-    assert df[df.grid_m == 60].iloc[0].status == "feasible"
+    bad = df[df.solver == "iql"].iloc[0]
+    assert bad.status == "failed" and "timed out after 1.5 s" in bad.reason
+    assert float(bad.computation_time) < 3.0                     # counted from the job's start, not the child's
+    assert df[df.solver == "ni-like"].iloc[0].status == "feasible"
     assert "failed" in (out / "report.md").read_text()
+    first = df.set_index("solver").finished_utc
+    assert main(args + ["--keep-failed"]) == 0                   # kept: nothing runs again
+    again = pd.read_csv(out / "results.csv", keep_default_na=False).set_index("solver").finished_utc
+    assert again.equals(first)
 
 
 def test_resume_skips_done_rows(tmp_path):
@@ -97,6 +106,10 @@ def test_check_and_plot_commands(tmp_path, capsys):
     assert "max violation" in out and "at grid points" in out
     traj = pd.read_csv(run_dir / "trajectory.csv")
     traj["sd"] *= 1.1
+    traj.to_csv(tmp_path / "stale.csv", index=False)
+    assert main(["check", str(tmp_path / "stale.csv")]) == 2     # its t no longer matches (s, sd)
+    assert "row 3: t = " in capsys.readouterr().err
+    traj = traj.drop(columns="t")
     traj.to_csv(tmp_path / "fast.csv", index=False)
     assert main(["check", str(tmp_path / "fast.csv")]) == 1      # 10 % too fast: violation found
     bad = traj.copy()

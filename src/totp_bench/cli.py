@@ -111,6 +111,16 @@ def solver_overrides(args, name):
     return ov
 
 
+def grid_size_check(solver, problem):
+    """A grid solver's N x (M + 1) within solvers.base.MAX_GRID_CELLS (the memory it costs)."""
+    from .solvers.base import MAX_GRID_CELLS
+    M = getattr(solver.settings, "levels", None)
+    if solver.capabilities.grid and M is not None and problem.N * (M + 1) > MAX_GRID_CELLS:
+        cells = problem.N * (M + 1)
+        raise TotpError(f"{problem.N} points x {M} levels: {cells:,} grid cells, above the bound {MAX_GRID_CELLS:,} "
+                        f"(about 32 B each: {32 * cells / 1e9:.1f} GB); use fewer points or levels")
+
+
 def cmd_run(args):
     from .evaluation.run import run
     from .problem.scenario import build
@@ -125,6 +135,7 @@ def cmd_run(args):
     scenario = scenario_from_args(args)
     solver = make_solver(args.solver, solver_overrides(args, args.solver))
     problem = build(scenario)
+    grid_size_check(solver, problem)
     result = run(problem, solver, check=not args.no_check, rate=rate, certify=certify, max_rounds=max_rounds,
                  keep_samples=True)
     out = Path(args.out) if args.out else results_dir() / "runs" / args.solver
@@ -202,11 +213,27 @@ def _csv_list(text, kind=str, what="value"):
         raise TotpError(f"{what} {text!r}: expected a comma-separated list") from None
 
 
-def _executor(args):
-    from .experiments.executors import make_executor
+SCHEDULER = re.compile(r"[a-z][a-z0-9+]*://[^\s:/]+:\d{1,5}")
+
+
+def sweep_options(args):
+    """--jobs, --repeat, --timeout, --scheduler, --worker-wait checked before anything runs."""
+    import math
     if args.jobs < 1:
         raise TotpError(f"--jobs must be >= 1, got {args.jobs}")
-    return make_executor(args.jobs, args.scheduler, args.timeout)
+    if args.repeat < 1:
+        raise TotpError(f"--repeat must be >= 1, got {args.repeat}")
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise TotpError(f"--timeout {args.timeout}: must be a positive number of seconds")
+    if args.scheduler is not None and not SCHEDULER.fullmatch(args.scheduler):
+        raise TotpError(f"--scheduler {args.scheduler!r}: expected an address like tcp://HOST:PORT")
+    if not (math.isfinite(args.worker_wait) and args.worker_wait > 0):
+        raise TotpError(f"--worker-wait {args.worker_wait}: must be a positive number of seconds")
+
+
+def _executor(args):
+    from .experiments.executors import make_executor
+    return make_executor(args.jobs, args.scheduler, args.timeout, worker_wait=args.worker_wait)
 
 
 def _finish_sweep(store, title, render, quiet):
@@ -224,9 +251,13 @@ def _finish_sweep(store, title, render, quiet):
 def cmd_compare(args):
     from .experiments.jobs import Job
     from .experiments.sweep import run_sweep
+    from .experiments.validate import validate_jobs
     from .reports.report import sweep_report
     from .solvers import REGISTRY, solver_class
+    sweep_options(args)
     names = sorted(REGISTRY) if args.solvers == "all" else _csv_list(args.solvers)
+    if not names:
+        raise TotpError(f"--solvers {args.solvers!r}: name at least one solver (or all)")
     for n in names:
         solver_class(n)  # unknown names fail here, listing the registered ones
     torques, frictions = _csv_list(args.torque), _csv_list(args.friction)
@@ -235,10 +266,14 @@ def cmd_compare(args):
         if bad:
             raise TotpError(f"{what} {bad[0]!r}: use one of {', '.join(allowed)}")
     sets = _parse_sets(args.set)
-    for n in names:  # a bad --set fails here, once, not as a sweep of failed rows
-        from .solvers import make_settings
-        fields = {f for f in make_settings(n).__dataclass_fields__}
-        make_settings(n, {k: v for k, v in sets.items() if k in fields})
+    per_solver = {}   # each --set key goes to the listed solvers that have it
+    for n in names:
+        import dataclasses
+        fields = {f.name for f in dataclasses.fields(solver_class(n).Settings)}
+        per_solver[n] = tuple(sorted((k, v) for k, v in sets.items() if k in fields))
+    unused = sorted(set(sets) - {k for ov in per_solver.values() for k, _ in ov})
+    if unused:
+        raise TotpError(f"--set {unused[0]}=...: no listed solver has this setting ({', '.join(names)})")
     grids = [_parse_grid(g) for g in _csv_list(args.grid)] if args.grid else None
     points_list = [g[0] for g in grids] if grids else _csv_list(args.points, int, "--points")
     levels_list = sorted({g[1] for g in grids}) if grids else _csv_list(args.levels, int, "--levels")
@@ -255,23 +290,29 @@ def cmd_compare(args):
                             for r in range(args.repeat):
                                 jobs.append(Job(name, robot=args.robot, path=args.path, torque=torque,
                                                 friction=friction, discretisation=disc, points=pts, levels=M,
-                                                seed=r, overrides=tuple(sorted(sets.items())), tag="compare",
+                                                seed=r, overrides=per_solver[name], tag="compare",
                                                 scheme=scheme, certify=certify, rate=rate, max_rounds=max_rounds))
     out = Path(args.out) if args.out else results_dir() / "compare"
+    validate_jobs(jobs)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
-                      meta={"command": "compare", "argv": sys.argv[1:]})
+                      meta={"command": "compare", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
     return _finish_sweep(store, "compare", lambda f: sweep_report(f, "totp-bench comparison"), args.quiet)
 
 
 def cmd_reproduce(args):
     from .experiments import paper
     from .experiments.sweep import run_sweep
+    from .experiments.validate import validate_jobs
     from .reports.paper_report import reproduce_report
+    sweep_options(args)
     grids = tuple(_csv_list(args.levels, int, "--levels")) if args.levels else paper.GRIDS
+    if not grids:
+        raise TotpError(f"--levels {args.levels!r}: give at least one M")
     jobs = paper.jobs_for(args.table, args.repeat, grids, args.points)
     out = Path(args.out) if args.out else results_dir() / "reproduce"
+    validate_jobs(jobs)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
-                      meta={"command": "reproduce", "argv": sys.argv[1:]})
+                      meta={"command": "reproduce", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
     return _finish_sweep(store, f"reproduce {args.table}", lambda f: reproduce_report(f, args.table), args.quiet)
 
 
@@ -324,6 +365,12 @@ def add_sweep_args(p, default_repeat):
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
     p.add_argument("--timeout", type=float, default=None, help="per-run timeout [s]; a late run is a failed row")
     p.add_argument("--rerun", action="store_true", help="run again the rows already in the results")
+    p.add_argument("--keep-failed", action="store_true",
+                   help="keep the failed rows of an earlier run as done (default: a rerun retries them)")
+    p.add_argument("--worker-wait", type=float, default=60.0,
+                   help="with --scheduler: end the sweep after this many seconds without any Dask worker "
+                        "(the rows not run stay absent, so a rerun does them), and wait at most this long "
+                        "(30 s at most) to reach the scheduler [s, default 60]")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("--out", default=None)
 
@@ -403,7 +450,8 @@ def main(argv=None):
         sys.stderr.close()
         return 0
     except OSError as exc:  # an output folder that cannot be written, a file that cannot be read
-        print(f"totp-bench: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"totp-bench: error: {where}{' '.join(str(exc.strerror or exc).split())}", file=sys.stderr)
         return EXIT_USAGE
 
 

@@ -26,7 +26,9 @@ def _read(path):
     except FileNotFoundError:
         raise TotpError(f"{path}: file not found") from None
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise TotpError(f"{path}: not a CSV file ({exc})") from None
+        raise TotpError(f"{path}: not a CSV file ({' '.join(str(exc).split())})") from None
+    except IsADirectoryError:
+        raise TotpError(f"{path}: a folder, not a trajectory file") from None
     except OSError as exc:
         raise TotpError(f"{path}: cannot be read ({exc.strerror})") from None
     return path, df
@@ -71,7 +73,30 @@ def _profile(path, df):
     if np.any(sd[:-1] + sd[1:] <= 0):
         k = int(np.nonzero(sd[:-1] + sd[1:] <= 0)[0][0])
         raise TotpError(f"{path}: rows {k + 2}-{k + 3}: the profile stands still (sd = 0 twice in a row)")
+    if "t" in df.columns and not is_controller_file(df):
+        _check_times(path, df, s, sd)
     return s, sd
+
+
+T_RTOL = 1e-6   # the t of a grid file against the times of (s, sd): CSV round-off is far below this
+
+
+def _check_times(path, df, s, sd):
+    """A grid file's t column, when it has one, must increase and match the times implied by
+    (s, sd) (sum of 2 Delta_k / (sd_k + sd_{k+1})) within T_RTOL of T: else the file is not what
+    it says, and the error names the first row at fault."""
+    t = pd.to_numeric(df["t"], errors="coerce").to_numpy(float)
+    bad = np.nonzero(~np.isfinite(t))[0]
+    if bad.size:
+        raise TotpError(f"{path}: row {bad[0] + 2}: column 't' is not a finite number")
+    back = np.nonzero(np.diff(t) < 0)[0]
+    if back.size:
+        raise TotpError(f"{path}: row {back[0] + 3}: t runs backwards ({t[back[0] + 1]:.9g} s after {t[back[0]]:.9g} s)")
+    implied = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(s) / (sd[:-1] + sd[1:]))])
+    off = np.abs(t - implied) > T_RTOL * max(implied[-1], 1e-12)
+    if off.any():
+        k = int(np.nonzero(off)[0][0])
+        raise TotpError(f"{path}: row {k + 2}: t = {t[k]:.9g} s, but (s, sd) imply {implied[k]:.9g} s")
 
 
 def _samples(path, df):

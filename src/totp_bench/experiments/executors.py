@@ -5,15 +5,29 @@
   safe from a threaded parent, cheap forks of a preloaded server), killed at its timeout.
 - DaskPool(address): the same isolated call submitted to a Dask cluster (`--scheduler
   tcp://HOST:PORT`); each worker runs it in its own child process, so timeouts kill there too.
+  A worker started by a nanny is a daemonic process, which multiprocessing forbids to have
+  children: there the job runs in a process started with subprocess (`python -m
+  totp_bench.experiments.executors`), which the worker kills at the timeout just the same. With no
+  worker for `worker_wait` seconds (before the first job or later) the sweep ends with a clear
+  error; the rows not run stay absent, so a rerun does them.
 
 Every executor yields (job, row, arrays) as jobs finish; a job that raises, crashes or times out
-comes back as a failed row with its reason."""
+comes back as a failed row with its reason. A timed-out row's computation time counts from the
+start of the job in the child, not from the start of the child process."""
 
+import base64
 import multiprocessing as mp
+import pickle
+import selectors
+import subprocess
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
+from ..errors import TotpError
 from .jobs import failed_row, run_job
+
+START_WAIT = 600.0   # s a child may take to start (imports, numba cache) before the timeout counts
 
 _CTX = None
 
@@ -28,39 +42,110 @@ def _context():
 
 def _child(conn, job, check):
     try:
-        conn.send(run_job(job, check))
-    except BaseException as exc:  # noqa: BLE001 - report anything, the parent decides
-        conn.send((failed_row(job, f"{type(exc).__name__}: {exc}"), {}))
+        conn.send("started")
+        try:
+            res = run_job(job, check)
+        except BaseException as exc:  # noqa: BLE001 - report anything, the parent decides
+            res = (failed_row(job, f"{type(exc).__name__}: {exc}"), {})
+        conn.send(res)
+    except (BrokenPipeError, EOFError, OSError):   # the parent is gone (killed): end quietly
+        pass
     finally:
         conn.close()
 
 
 def run_isolated(job, timeout=None, check=True):
-    """Run one job in a child process; kill it after `timeout` seconds. Inside a daemonic process
-    (a Dask worker started by a nanny with distributed.worker.daemon = true), which may not have
-    children, the job runs in that process and the timeout is not enforced."""
+    """Run one job in a child process; kill it `timeout` seconds after the job started there.
+    Inside a daemonic process (a Dask worker under a nanny), which may not have multiprocessing
+    children: a subprocess instead (run_spawned) when there is a timeout, else in this process."""
     if mp.current_process().daemon:
-        return run_job(job, check)
+        return run_spawned(job, timeout, check) if timeout is not None else run_job(job, check)
     ctx = _context()
     recv, send = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child, args=(send, job, check), daemon=True)
-    t0 = time.perf_counter()
     proc.start()
     send.close()
+    t0 = time.perf_counter()
     try:
-        if recv.poll(timeout):
-            try:
-                return recv.recv()
-            except EOFError:
-                pass
-            proc.join(5)
-            return failed_row(job, f"the run crashed (exit code {proc.exitcode})", time.perf_counter() - t0), {}
-        return failed_row(job, f"timed out after {timeout:g} s", time.perf_counter() - t0), {}
+        try:
+            if recv.poll(START_WAIT) and recv.recv() == "started":
+                t0 = time.perf_counter()
+                if recv.poll(timeout):
+                    return recv.recv()
+                return failed_row(job, f"timed out after {timeout:g} s", time.perf_counter() - t0), {}
+        except EOFError:
+            pass
+        proc.join(5)
+        return failed_row(job, f"the run crashed (exit code {proc.exitcode})", time.perf_counter() - t0), {}
     finally:
         if proc.is_alive():
             proc.kill()
         proc.join(5)
         recv.close()
+
+
+def _spawned_main():
+    """The subprocess side of run_spawned: (job, check) on stdin; a start line, then the result."""
+    job, check = pickle.loads(base64.b64decode(sys.stdin.buffer.read()))
+    out = sys.stdout.buffer
+    try:
+        out.write(b"S\n")
+        out.flush()
+        try:
+            res = run_job(job, check)
+        except BaseException as exc:  # noqa: BLE001
+            res = (failed_row(job, f"{type(exc).__name__}: {exc}"), {})
+        out.write(base64.b64encode(pickle.dumps(res)) + b"\n")
+        out.flush()
+    except (BrokenPipeError, OSError):
+        pass
+
+
+def _readline(stream, sel, timeout, buf):
+    """A line from the pipe within `timeout` seconds (None: none came; b"": the pipe closed)."""
+    end = None if timeout is None else time.monotonic() + timeout
+    while b"\n" not in buf:
+        left = None if end is None else end - time.monotonic()
+        if left is not None and left <= 0:
+            return None
+        if not sel.select(left):
+            return None
+        chunk = stream.read1(1 << 20)
+        if not chunk:
+            return b""
+        buf.extend(chunk)
+    i = buf.index(b"\n")
+    line = bytes(buf[:i])
+    del buf[:i + 1]
+    return line
+
+
+def run_spawned(job, timeout=None, check=True):
+    """run_isolated for a daemonic process: the job in `python -m totp_bench.experiments.executors`,
+    killed `timeout` seconds after it started the job."""
+    proc = subprocess.Popen([sys.executable, "-m", "totp_bench.experiments.executors"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    t0 = time.perf_counter()
+    try:
+        proc.stdin.write(base64.b64encode(pickle.dumps((job, check))))
+        proc.stdin.close()
+        sel = selectors.DefaultSelector()
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        buf = bytearray()
+        if _readline(proc.stdout, sel, START_WAIT, buf) == b"S":
+            t0 = time.perf_counter()
+            line = _readline(proc.stdout, sel, timeout, buf)
+            if line is None:
+                return failed_row(job, f"timed out after {timeout:g} s", time.perf_counter() - t0), {}
+            if line:
+                return pickle.loads(base64.b64decode(line))
+        proc.wait(5)
+        return failed_row(job, f"the run crashed (exit code {proc.returncode})", time.perf_counter() - t0), {}
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait(5)
+        proc.stdout.close()
 
 
 class InProcess:
@@ -102,33 +187,72 @@ class LocalPool:
 class DaskPool:
     name = "dask"
 
-    def __init__(self, address: str, check=True):
+    def __init__(self, address: str, check=True, worker_wait=60.0):
         from distributed import Client
-        self.client = Client(address, timeout="30s")
-        self.check = check
+        self.address, self.check, self.worker_wait = address, check, float(worker_wait)
+        try:
+            self.client = Client(address, timeout=f"{min(30.0, self.worker_wait):g}s")
+        except (OSError, TimeoutError) as exc:
+            raise TotpError(f"--scheduler {address}: cannot reach the Dask scheduler ({' '.join(str(exc).split())})") from None
+
+    def _workers(self) -> int:
+        try:
+            return len(self.client.scheduler_info().get("workers", {}))
+        except Exception:  # noqa: BLE001 - a scheduler that went away: no workers
+            return 0
+
+    def _no_workers(self, left: int):
+        return TotpError(f"--scheduler {self.address}: no Dask worker for {self.worker_wait:g} s (--worker-wait); "
+                         f"{left} run(s) not done, left out of results.csv: start workers and rerun the same "
+                         "command to do them")
 
     def run(self, jobs, timeout=None):
-        from distributed import as_completed as dask_completed
-        futs = {self.client.submit(run_isolated, job, timeout, self.check, pure=False): job for job in jobs}
+        from distributed import wait
+        if not jobs:
+            return
         try:
-            for fut in dask_completed(list(futs)):
-                job = futs[fut]
+            self.client.wait_for_workers(1, timeout=self.worker_wait)
+        except (TimeoutError, OSError):
+            raise self._no_workers(len(jobs)) from None
+        futs = {self.client.submit(run_isolated, job, timeout, self.check, pure=False): job for job in jobs}
+        pending, idle_since = set(futs), None
+        try:
+            while pending:
                 try:
-                    row, arrays = fut.result()
-                except Exception as exc:  # noqa: BLE001 - a lost worker is a failed row
-                    row, arrays = failed_row(job, f"dask: {type(exc).__name__}: {exc}"), {}
-                yield job, row, arrays
+                    done, pending = wait(pending, timeout=min(2.0, self.worker_wait), return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    done = set()
+                for fut in done:
+                    job = futs[fut]
+                    try:
+                        row, arrays = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - a lost worker is a failed row
+                        row, arrays = failed_row(job, f"dask: {type(exc).__name__}: {exc}"), {}
+                    yield job, row, arrays
+                if done or self._workers():
+                    idle_since = None
+                elif idle_since is None:
+                    idle_since = time.monotonic()
+                elif time.monotonic() - idle_since > self.worker_wait:
+                    raise self._no_workers(len(pending))
         finally:
             for fut in futs:
                 fut.cancel()
 
     def close(self):
-        self.client.close()
+        try:
+            self.client.close()
+        except Exception:  # noqa: BLE001 - closing a client whose scheduler is gone
+            pass
 
 
-def make_executor(jobs: int = 1, scheduler: str | None = None, timeout=None, check=True):
+def make_executor(jobs: int = 1, scheduler: str | None = None, timeout=None, check=True, worker_wait=60.0):
     if scheduler:
-        return DaskPool(scheduler, check)
+        return DaskPool(scheduler, check, worker_wait)
     if jobs > 1 or timeout is not None:
         return LocalPool(jobs, check)
     return InProcess(check)
+
+
+if __name__ == "__main__":   # run_spawned's child
+    _spawned_main()

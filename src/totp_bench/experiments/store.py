@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..errors import TotpError
 from ..evaluation.run import SUMMARY_COLUMNS
 from ..atomic import atomic_open, write_frame
 
@@ -15,17 +16,38 @@ META_COLUMNS = ["key", "tag", "job", "settings", "versions", "finished_utc"]
 COLUMNS = SUMMARY_COLUMNS + META_COLUMNS
 
 
+def read_results(csv: Path) -> pd.DataFrame:
+    """results.csv as a frame; a file that is not one (empty, binary, no key or status column) is
+    a TotpError naming it, in one line. A row without a key (the partial last line of a file cut
+    short) is dropped: it is not a finished run."""
+    try:
+        frame = pd.read_csv(csv, dtype={"key": str}, keep_default_na=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
+        raise TotpError(f"{csv}: not a results file ({' '.join(str(exc).split())}); move it away or use "
+                        "another --out") from None
+    missing = [c for c in ("key", "status", "solver") if c not in frame.columns]
+    if missing:
+        raise TotpError(f"{csv}: not a results file (no {missing[0]!r} column); move it away or use another --out")
+    return frame[frame["key"].astype(str).str.len() > 0].reset_index(drop=True)
+
+
 class ResultStore:
     def __init__(self, outdir):
         self.outdir = Path(outdir)
         self.csv = self.outdir / "results.csv"
         self.profiles = self.outdir / "profiles"
-        self.frame = pd.read_csv(self.csv, dtype={"key": str}, keep_default_na=False) if self.csv.exists() \
-            else pd.DataFrame(columns=COLUMNS)
+        self.frame = read_results(self.csv) if self.csv.exists() else pd.DataFrame(columns=COLUMNS)
 
     @property
     def done(self) -> set:
         return set(self.frame["key"].astype(str)) if len(self.frame) else set()
+
+    @property
+    def done_ok(self) -> set:
+        """Keys of the rows that did not fail (a rerun retries failed rows)."""
+        if not len(self.frame):
+            return set()
+        return set(self.frame.loc[self.frame["status"].astype(str) != "failed", "key"].astype(str))
 
     def add(self, row: dict, arrays: dict):
         if arrays:

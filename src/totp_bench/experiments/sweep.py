@@ -6,9 +6,12 @@ from ..provenance import provenance
 from .store import ResultStore
 
 
-def run_sweep(jobs, outdir, executor, timeout=None, rerun=False, quiet=False, meta=None) -> ResultStore:
+def run_sweep(jobs, outdir, executor, timeout=None, rerun=False, quiet=False, meta=None,
+              keep_failed=False) -> ResultStore:
+    """Run the jobs not yet done: a row in results.csv counts as done unless rerun; a failed row
+    only with keep_failed (by default a rerun retries it)."""
     store = ResultStore(outdir)
-    done = set() if rerun else store.done
+    done = set() if rerun else (store.done if keep_failed else store.done_ok)
     todo, seen = [], set()
     for j in jobs:
         k = j.key()

@@ -319,6 +319,8 @@ def _path_table(path_file: FsPath) -> dict:
         raise PathError(f"{path_file}: file not found") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise PathError(f"{path_file}: not valid TOML ({exc})") from None
+    except IsADirectoryError:
+        raise PathError(f"{path_file}: a folder, not a path file") from None
     except OSError as exc:
         raise PathError(f"{path_file}: cannot be read ({exc.strerror or exc})") from None
     table = doc.get("path")
@@ -399,6 +401,8 @@ def load_path(path_file, robot):
     """Build a JointPath from a path file (TOML, table [path] with a 'type': stadium, polyline or
     joint-waypoints; see docs/adding-a-robot.md). Every problem is a PathError naming the file and
     the field, or the s where the path leaves the workspace or a joint limit."""
+    if not str(path_file).strip():
+        raise PathError("the path file name is empty: give a path file (or leave --path out for the robot's default)")
     path_file = FsPath(path_file)
     table = _path_table(path_file)
     where = f"{path_file} [path]"

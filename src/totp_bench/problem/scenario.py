@@ -9,6 +9,7 @@ from . import discretize
 from .problem import build_problem
 
 PAPER_POINTS = 527  # the paper's selective discretisation of its task path (section 6.1)
+MAX_POINTS = 100_000  # N: each point costs an IK solve (about 60 us) and about 2 kB of coefficients
 
 
 @dataclass
@@ -32,6 +33,9 @@ def load_scenario_path(robot, path_file):
 
 
 def discretise(path, sc: Scenario):
+    if sc.points is not None and not 3 <= sc.points <= MAX_POINTS:
+        raise ProblemError(f"--points {sc.points}: N must lie in [3, {MAX_POINTS}] (each point costs an IK solve "
+                           f"and about 2 kB; {MAX_POINTS} points take about 6 s and 200 MB)")
     if sc.discretisation == "uniform":
         return discretize.uniform(path, PAPER_POINTS if sc.points is None else sc.points)
     if sc.discretisation == "selective":

@@ -1,0 +1,48 @@
+"""What enforcing --timeout costs per run (issue 10): the same small sweep (ni-like and reachability,
+100 uniform points, 6 seeds each = 12 runs) through the local pool with --timeout (a forkserver
+child per run), a local Dask cluster on 127.0.0.1 without --timeout (the job runs in the worker)
+and with it (a subprocess per run: Dask workers under a nanny are daemonic, so multiprocessing
+children are not allowed). Wall-clock per run, one worker / one job at a time.
+
+Run: python benchmarks/bench_dask_timeout.py"""
+
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from distributed import LocalCluster
+
+from totp_bench.cli import main
+
+BASE = ["compare", "--solvers", "ni-like,reachability", "--points", "100", "--repeat", "6", "--quiet"]
+RUNS = 12
+
+
+def timed(extra):
+    out = Path(tempfile.mkdtemp())
+    t0 = time.perf_counter()
+    code = main(BASE + extra + ["--out", str(out)])
+    wall = time.perf_counter() - t0
+    shutil.rmtree(out, ignore_errors=True)
+    assert code == 0, extra
+    return wall / RUNS
+
+
+def main_():
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None)
+    addr = cluster.scheduler_address
+    rows = [("local pool, --timeout 60 (forkserver child per run)", timed(["--jobs", "1", "--timeout", "60"])),
+            ("Dask, no --timeout (in the worker)", timed(["--scheduler", addr])),
+            ("Dask, --timeout 60 (subprocess per run)", timed(["--scheduler", addr, "--timeout", "60"]))]
+    cluster.close()
+    print("| executor | wall-clock per run [s] |\n|---|---|")
+    for name, t in rows:
+        print(f"| {name} | {t:.2f} |")
+    print(f"\nOverhead of the timeout on Dask: {rows[2][1] - rows[1][1]:+.2f} s per run "
+          f"(against the local pool: {rows[2][1] - rows[0][1]:+.2f} s)")
+
+
+if __name__ == "__main__":
+    main_()

@@ -1,0 +1,36 @@
+"""A sweep is checked whole before its first job: every scenario builds, every setting is known to
+the solver it is given to and has a valid value (solvers.base.RANGES, the solvers' choices), and
+every grid fits MAX_GRID_CELLS. Bad input is one TotpError (the CLI: one line, exit 2), never a
+sweep of failed rows. The problems built here stay in jobs' per-process cache, so an in-process
+sweep does not build them twice."""
+
+from ..errors import TotpError
+from ..solvers import make_settings, solver_class
+from ..solvers.base import MAX_GRID_CELLS
+from .jobs import problem_for
+
+
+def _scenario_text(job) -> str:
+    pts = "527 (paper)" if job.points is None else job.points
+    return (f"robot {job.robot}, path {job.path or '(default)'}, {job.discretisation} {pts} points, torque "
+            f"{job.torque}, friction {job.friction}, scheme {job.scheme}")
+
+
+def validate_jobs(jobs):
+    """Raise TotpError at the first job that cannot run because of its input (module docstring)."""
+    problems = {}
+    for job in jobs:
+        sc = job.scenario()
+        key = (sc.robot, sc.path, sc.discretisation, sc.points, sc.torque, sc.friction, sc.scheme)
+        if key not in problems:
+            try:
+                problems[key] = problem_for(job)
+            except TotpError as exc:
+                raise TotpError(f"{_scenario_text(job)}: {exc}") from None
+        ov = job.settings_overrides()
+        st = make_settings(job.solver, ov)          # SettingsError names the setting and the solver
+        if solver_class(job.solver).capabilities.grid:
+            N, M = problems[key].N, int(getattr(st, "levels"))
+            if N * (M + 1) > MAX_GRID_CELLS:
+                raise TotpError(f"solver {job.solver} on {N} points x {M} levels: {N * (M + 1):,} grid cells, above "
+                                f"the bound {MAX_GRID_CELLS:,} (about 32 B each: {32 * N * (M + 1) / 1e9:.1f} GB)")
