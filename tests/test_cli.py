@@ -74,31 +74,31 @@ BAD_INPUTS = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD_INPUTS))
-def test_bad_input_is_a_clear_error(tmp_path, case):
+def test_bad_input_is_a_clear_error(tmp_path, case, capsys):
     make_args, expected = BAD_INPUTS[case]
     args = make_args(tmp_path)
     if "--solver" not in args:
         args = ["--solver", "ni-like", *args]
-    proc = run_cli("run", *args, "--out", str(tmp_path / "out"))
-    assert proc.returncode == 2, proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert proc.stderr.startswith("totp-bench: error:")
+    assert main(["run", *args, "--out", str(tmp_path / "out")]) == 2       # in process: fast
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.startswith("totp-bench: error:") and err.count("\n") == 1
     if expected:
-        assert expected in proc.stderr
+        assert expected in err
     assert not (tmp_path / "out" / "summary.csv").exists()
 
 
-def test_missing_field_names_file_and_field(tmp_path):
+def test_the_console_script_reports_bad_input_without_a_traceback(tmp_path):
+    """One true subprocess run of the installed entry point: exit 2, one line, no traceback."""
     proc = run_cli("run", "--solver", "ni-like", "--robot", str(_bad_robot(tmp_path, lambda t: t.replace("max_speed_rpm = 6000\n", "", 1))))
-    assert proc.returncode == 2
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert "robot.toml" in proc.stderr and "max_speed_rpm" in proc.stderr and "sgm7j_200w" in proc.stderr
 
 
-def test_other_commands_reject_bad_input_cleanly(tmp_path):
+def test_other_commands_reject_bad_input_cleanly(tmp_path, capsys):
     for args, expected in ((["check", str(tmp_path)], "a folder, not a trajectory file"),
                            (["compare", "--solvers", "nigm", "--torque", "bogus"], "--torque 'bogus'"),
                            (["compare", "--solvers", "nigm", "--set", "levels=x"], "--set levels"),
                            (["plot", str(tmp_path)], "no results.csv")):
-        proc = run_cli(*args)
-        assert proc.returncode == 2, (args, proc.stderr)
-        assert "Traceback" not in proc.stderr and expected in proc.stderr, (args, proc.stderr)
+        assert main(args) == 2, args
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and expected in err, (args, err)
