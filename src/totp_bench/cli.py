@@ -4,6 +4,7 @@ Every TotpError (bad robot file, unreachable path, unknown solver, bad setting) 
 clear line on stderr and the command exits with status 2, without a traceback."""
 
 import argparse
+import dataclasses
 import re
 import sys
 from pathlib import Path
@@ -94,7 +95,6 @@ def scenario_from_args(args):
 
 def solver_overrides(args, name):
     from .solvers import solver_class
-    import dataclasses
     fields = {f.name for f in dataclasses.fields(solver_class(name).Settings)}
     ov = {}
     if getattr(args, "levels", None) is not None:
@@ -268,7 +268,6 @@ def cmd_compare(args):
     sets = _parse_sets(args.set)
     per_solver = {}   # each --set key goes to the listed solvers that have it
     for n in names:
-        import dataclasses
         fields = {f.name for f in dataclasses.fields(solver_class(n).Settings)}
         per_solver[n] = tuple(sorted((k, v) for k, v in sets.items() if k in fields))
     unused = sorted(set(sets) - {k for ov in per_solver.values() for k, _ in ov})
