@@ -120,7 +120,7 @@ def _panda_urdf():
 @pytest.mark.parametrize("spec, message", [
     ('["panda_finger_joint3"]', "field 'locked_joints' names 'panda_finger_joint3', not a moving joint"),
     ('{ panda_finger_joint1 = "open" }', "the position of 'panda_finger_joint1' must be a finite number"),
-    ('"panda_finger_joint1"', "field 'locked_joints' must be a list of joint names or a table"),
+    ('"panda_finger_joint1"', "field 'locked_joints' must be a list of joint names or a table name = position, got 'panda_finger_joint1'"),
 ])
 def test_bad_locked_joints_are_named(spec, message, tmp_path):
     folder = tmp_path / "panda"

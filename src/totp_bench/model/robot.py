@@ -323,7 +323,7 @@ def _lock_joints(model: pin.Model, head: dict, where: str, urdf: Path) -> pin.Mo
         spec = {name: 0.0 for name in spec}
     if not isinstance(spec, dict) or not spec:
         raise RobotFileError(f"{where}: field 'locked_joints' must be a list of joint names or a table "
-                             "name = position, got {spec!r}")
+                             f"name = position, got {spec!r}")
     names = [model.names[i] for i in range(1, model.njoints)]
     q_ref = pin.neutral(model)
     ids = []
@@ -334,9 +334,13 @@ def _lock_joints(model: pin.Model, head: dict, where: str, urdf: Path) -> pin.Mo
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise RobotFileError(f"{where}: field 'locked_joints': the position of {name!r} must be a finite number, got {value!r}")
         jid = model.getJointId(name)
-        if model.joints[jid].nq != 1:
-            raise RobotFileError(f"{where}: field 'locked_joints': {name!r} is not a 1-DoF joint")
-        q_ref[model.joints[jid].idx_q] = float(value)
+        jnt = model.joints[jid]
+        if jnt.nq == 1:
+            q_ref[jnt.idx_q] = float(value)
+        elif jnt.nq == 2 and jnt.nv == 1:            # a continuous joint: (cos, sin) of its angle
+            q_ref[jnt.idx_q:jnt.idx_q + 2] = (math.cos(value), math.sin(value))
+        else:
+            raise RobotFileError(f"{where}: field 'locked_joints': {name!r} is not a joint with one degree of freedom")
         ids.append(jid)
     if len(ids) == len(names):
         raise RobotFileError(f"{where}: field 'locked_joints' locks every moving joint of {urdf.name}")
