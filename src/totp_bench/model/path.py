@@ -48,46 +48,6 @@ class JointPath(ABC):
         """q, q', q'' at the given s (each shape (len(s), n)); `anchors` (points already
         evaluated) may speed it up, never change it beyond the IK tolerance."""
 
-    def _walk_lattice(self):
-        """The continuation over s = 0, LATTICE_STEP, ..., 1 from the seed's solution (once)."""
-        if self._lattice is None:
-            ls = np.linspace(0.0, 1.0, int(round(1.0 / LATTICE_STEP)) + 1)
-            P, DP, DDP = self.geometry.evaluate(ls)
-            Q = np.empty((ls.size, self.n)); QP = np.empty_like(Q); QPP = np.empty_like(Q)
-            q, qp, qpp = self._q_start.copy(), None, None
-            for i in range(ls.size):
-                q = self._solve(ls[i], P[i], self._predict(q, qp, qpp, LATTICE_STEP if i else 0.0))
-                qp, qpp = self._checked_derivatives(ls[i], DP[i], DDP[i], q)
-                Q[i], QP[i], QPP[i] = q, qp, qpp
-            self._lattice = (ls, Q, QP, QPP)
-        return self._lattice
-
-    def _checked_derivatives(self, s, dp, ddp, q):
-        try:
-            qp, qpp, J = self._derivatives(dp, ddp, q)
-        except np.linalg.LinAlgError:
-            raise self._error(f"the path meets a kinematic singularity at s = {s:.6f}") from None
-        sv = np.linalg.svd(J, compute_uv=False)
-        if sv[-1] < 1e-6 * sv[0]:
-            raise self._error(f"the path meets a kinematic singularity at s = {s:.6f}")
-        return qp, qpp
-
-    def _from_lattice(self, s):
-        """A redundant path: each s one predictor + Newton step from the lattice point below it."""
-        ls, LQ, LQP, LQPP = self._walk_lattice()
-        i = np.clip(np.searchsorted(ls, s, side="right") - 1, 0, ls.size - 1)
-        Q = np.empty((s.size, self.n)); QP = np.empty_like(Q); QPP = np.empty_like(Q)
-        P, DP, DDP = self.geometry.evaluate(s)
-        for m in range(s.size):
-            k = int(i[m])
-            if s[m] == ls[k]:
-                Q[m], QP[m], QPP[m] = LQ[k], LQP[k], LQPP[k]
-                continue
-            q = self._solve(s[m], P[m], self._predict(LQ[k], LQP[k], LQPP[k], s[m] - ls[k]))
-            Q[m] = q
-            QP[m], QPP[m] = self._checked_derivatives(s[m], DP[m], DDP[m], q)
-        return Q, QP, QPP
-
     def qpp_left(self, s, q, qp):
         """q'' of the piece behind s (s-), given q and q' there (continuous); equal to the value
         ahead except at a breakpoint. A path without breakpoints returns its q''."""
