@@ -202,3 +202,26 @@ def test_a_child_whose_parent_is_gone_ends_quietly(capfd):
     recv.close()
     _child(send, Job("ni-like", discretisation="uniform", points=40), False)
     assert "Traceback" not in capfd.readouterr().err
+
+
+def test_the_reaper_kills_the_children_of_a_dead_sweep():
+    """A --jobs sweep's children are listed with a Reaper; if the sweep dies (its end of the pipe
+    closes without "done") they are killed, else (a normal close) they are left alone."""
+    import subprocess
+    import sys
+    import time
+    from totp_bench.experiments.executors import Reaper
+    sleeper = lambda: subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])  # noqa: E731
+    orphan, kept = sleeper(), sleeper()
+    dead = Reaper()
+    dead.add(orphan.pid)
+    dead.proc.stdin.close()                       # what the kernel does when the sweep is SIGKILLed
+    dead.proc.wait(10)
+    assert orphan.wait(10) == -9
+    ok = Reaper()
+    ok.add(kept.pid)
+    ok.close()
+    time.sleep(0.2)
+    assert kept.poll() is None
+    kept.kill()
+    kept.wait()

@@ -38,7 +38,7 @@ def test_forced_failure_is_a_failed_row_and_the_sweep_goes_on(tmp_path):
     with its reason; the other runs go on; a rerun retries it unless --keep-failed."""
     out = tmp_path / "fail"
     args = ["compare", "--solvers", "ni-like,iql", "--points", "40", "--levels", "2000", "--timeout", "1.5",
-            "--quiet", "--out", str(out)]
+            "--set", "max_episodes=50000000", "--set", "patience=0", "--quiet", "--out", str(out)]  # iql: minutes
     assert main(args) == 0
     df = pd.read_csv(out / "results.csv", keep_default_na=False)
     assert len(df) == 2

@@ -13,14 +13,17 @@
 
 Every executor yields (job, row, arrays) as jobs finish; a job that raises, crashes or times out
 comes back as a failed row with its reason. A timed-out row's computation time counts from the
-start of the job in the child, not from the start of the child process."""
+start of the job in the child, not from the start of the child process. A child whose parent is
+killed is killed too (Reaper: no orphan left computing) or ends quietly if it gets to send."""
 
 import base64
 import multiprocessing as mp
+import os
 import pickle
 import selectors
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
@@ -40,6 +43,59 @@ def _context():
     return _CTX
 
 
+REAPER = """
+import os, signal, sys
+pids = set()
+for line in sys.stdin:
+    word = line.strip()
+    if word == "done":
+        sys.exit(0)
+    if word.startswith("-"):
+        pids.discard(int(word[1:]))
+    elif word:
+        pids.add(int(word))
+for pid in pids:
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except OSError:
+        pass
+"""
+
+
+class Reaper:
+    """Kills the children of a sweep whose process dies without closing them (SIGKILL): a tiny
+    process that reads the children's pids on its stdin and, at end of file without "done",
+    kills those still listed. (A thread in the child cannot do it: a compiled numba loop holds
+    the GIL for minutes; and the forkserver between parent and child can outlive the parent.)"""
+
+    def __init__(self):
+        self.proc = subprocess.Popen([sys.executable, "-c", REAPER], stdin=subprocess.PIPE,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.lock = threading.Lock()
+
+    def _say(self, word):
+        with self.lock:
+            try:
+                self.proc.stdin.write(f"{word}\n".encode())
+                self.proc.stdin.flush()
+            except (BrokenPipeError, OSError, ValueError):
+                pass
+
+    def add(self, pid):
+        self._say(pid)
+
+    def remove(self, pid):
+        self._say(f"-{pid}")
+
+    def close(self):
+        self._say("done")
+        try:
+            self.proc.stdin.close()
+        except OSError:
+            pass
+        self.proc.wait(10)
+
+
 def _child(conn, job, check):
     try:
         conn.send("started")
@@ -54,7 +110,7 @@ def _child(conn, job, check):
         conn.close()
 
 
-def run_isolated(job, timeout=None, check=True):
+def run_isolated(job, timeout=None, check=True, reaper=None):
     """Run one job in a child process; kill it `timeout` seconds after the job started there.
     Inside a daemonic process (a Dask worker under a nanny), which may not have multiprocessing
     children: a subprocess instead (run_spawned) when there is a timeout, else in this process."""
@@ -65,6 +121,8 @@ def run_isolated(job, timeout=None, check=True):
     proc = ctx.Process(target=_child, args=(send, job, check), daemon=True)
     proc.start()
     send.close()
+    if reaper is not None:
+        reaper.add(proc.pid)
     t0 = time.perf_counter()
     try:
         try:
@@ -82,6 +140,8 @@ def run_isolated(job, timeout=None, check=True):
             proc.kill()
         proc.join(5)
         recv.close()
+        if reaper is not None:
+            reaper.remove(proc.pid)
 
 
 def _spawned_main():
@@ -170,15 +230,19 @@ class LocalPool:
         self.workers, self.check = max(1, int(workers)), check
 
     def run(self, jobs, timeout=None):
-        with ThreadPoolExecutor(self.workers) as pool:
-            futs = {pool.submit(run_isolated, job, timeout, self.check): job for job in jobs}
-            try:
-                for fut in as_completed(futs):
-                    row, arrays = fut.result()
-                    yield futs[fut], row, arrays
-            finally:
-                for fut in futs:
-                    fut.cancel()
+        reaper = Reaper()
+        try:
+            with ThreadPoolExecutor(self.workers) as pool:
+                futs = {pool.submit(run_isolated, job, timeout, self.check, reaper): job for job in jobs}
+                try:
+                    for fut in as_completed(futs):
+                        row, arrays = fut.result()
+                        yield futs[fut], row, arrays
+                finally:
+                    for fut in futs:
+                        fut.cancel()
+        finally:
+            reaper.close()
 
     def close(self):
         pass
