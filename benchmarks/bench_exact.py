@@ -78,7 +78,9 @@ def main(out=project_root() / "results" / "exact"):
            "greedy [ms]": "{:.2f}", "total [ms]": "{:.2f}"}
     lines = ["# Exact reachability: the greedy pass, the interior point and its certificate", "",
              f"benchmarks/bench_exact.py, median of {REPEAT} solves after {WARMUP} warm-ups; commit "
-             f"{_commit()}, {prov['cpu']}, {prov['date_utc']}", "",
+             f"{_commit()}, {prov['cpu']}, {prov['date_utc']}; versions "
+             + ", ".join(f"{k} {v}" for k, v in prov["versions"].items()) + "; settings: the defaults "
+             "(solvers/reachability.toml, solvers/casadi.toml)", "",
              "| " + " | ".join(df.columns) + " |", "|" + "---|" * len(df.columns)]
     for _, r in df.iterrows():
         lines.append("| " + " | ".join(fmt.get(c, "{}").format(r[c]) for c in df.columns) + " |")
