@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import settings as hypothesis_settings
 
@@ -62,3 +63,16 @@ def scaled_limits(problem, factor):
 def small_problem(robot, stadium):
     """A small reference problem for per-solver checks: 60 uniform points, speed-dependent, full."""
     return build(Scenario(discretisation="uniform", points=60), robot=robot, path=stadium)
+
+
+def both_end_residuals(problem, sd, include_velocity=True):
+    """Largest residual of the near rows ('ahead', at (u_k, x_k)) and of the far rows ('behind',
+    at (u_k, x_{k+1})), k = 0..N-2, computed here from problem.rows (independent of every solver)."""
+    sd = np.asarray(sd, float)
+    x = sd * sd
+    u = np.diff(x) / (2.0 * np.diff(problem.s))
+    A, B, G, D, _ = problem.rows(include_velocity=include_velocity, side="ahead")
+    near = A[:-1] * u[:, None] + B[:-1] * x[:-1, None] + G[:-1] * sd[:-1, None] + D[:-1]
+    A, B, G, D, _ = problem.rows(include_velocity=include_velocity, side="behind")
+    far = A[1:] * u[:, None] + B[1:] * x[1:, None] + G[1:] * sd[1:, None] + D[1:]
+    return float(near.max()), float(far.max())

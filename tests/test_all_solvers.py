@@ -16,7 +16,7 @@ from totp_bench.evaluation.run import solve_safely
 from totp_bench.locations import project_root, solvers_dir
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import REGISTRY, make_settings, make_solver
-from conftest import scaled_limits
+from conftest import both_end_residuals, scaled_limits
 
 GRID_LEVELS = 100
 # settings that keep the generic checks quick for the solvers whose defaults are full reproductions
@@ -66,15 +66,9 @@ def test_solver_under_the_interpolation_scheme_holds_both_ends(name, small_inter
     with its own acceleration (the far end with the coefficients of the segment arriving)."""
     sol = solve_safely(quick_solver(name), small_interp)
     assert sol.ok, sol.reason
-    sd = sol.sd
-    x = sd * sd
-    u = np.diff(x) / (2.0 * np.diff(small_interp.s))
-    A, B, G, D, _ = small_interp.rows(side="ahead")
-    near = A[:-1] * u[:, None] + B[:-1] * x[:-1, None] + G[:-1] * sd[:-1, None] + D[:-1]
-    A, B, G, D, _ = small_interp.rows(side="behind")
-    far = A[1:] * u[:, None] + B[1:] * x[1:, None] + G[1:] * sd[1:, None] + D[1:]
-    assert near.max() <= 1e-6 and far.max() <= 1e-6, (near.max(), far.max())
-    rep = check_profile(small_interp.robot, small_interp.path, sol.s, sd, small_interp.torque,
+    near, far = both_end_residuals(small_interp, sol.sd)
+    assert near <= 1e-6 and far <= 1e-6, (near, far)
+    rep = check_profile(small_interp.robot, small_interp.path, sol.s, sol.sd, small_interp.torque,
                         small_interp.friction, scheme="interpolation")
     assert rep.max_grid_violation_pct < 1e-4
 

@@ -11,6 +11,7 @@ from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
 from totp_bench.solvers.casadi_ import _NLPS, nlp_data
 from totp_bench.solvers.socp import Rows, tangent_bound
+from conftest import both_end_residuals
 
 SOLVERS = ("socp", "scp", "casadi")
 INTEGRATION = ("reachability", "ni-like")
@@ -23,19 +24,6 @@ def T(sol):
 
 def rel(a, b):
     return abs(a - b) / b
-
-
-def both_end_residuals(problem, sd):
-    """Largest residual of the near rows ('ahead', at (u_k, x_k)) and of the far rows ('behind',
-    at (u_k, x_{k+1})), k = 0..N-2, computed here from problem.rows (speed rows included)."""
-    sd = np.asarray(sd, float)
-    x = sd * sd
-    u = np.diff(x) / (2.0 * np.diff(problem.s))
-    A, B, G, D, _ = problem.rows(side="ahead")
-    near = A[:-1] * u[:, None] + B[:-1] * x[:-1, None] + G[:-1] * sd[:-1, None] + D[:-1]
-    A, B, G, D, _ = problem.rows(side="behind")
-    far = A[1:] * u[:, None] + B[1:] * x[1:, None] + G[1:] * sd[1:, None] + D[1:]
-    return float(near.max()), float(far.max())
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from toppra.constraint import canlinear_colloc_to_interpolate
 
-from conftest import ONE_JOINT
+from conftest import ONE_JOINT, both_end_residuals
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
@@ -23,15 +23,9 @@ def T_of(sol):
 
 
 def residuals(p, sd):
-    """Max residual of the ahead rows at (u_k, x_k) and of the behind rows at (u_k, x_{k+1})."""
-    x = np.asarray(sd, float) ** 2
-    u = np.diff(x) / (2.0 * np.diff(p.s))
-    out = []
-    for side, sl, xx in (("ahead", slice(0, -1), x[:-1]), ("behind", slice(1, None), x[1:])):
-        al, be, ga, de, _ = p.rows(include_velocity=False, side=side)
-        r = al[sl] * u[:, None] + be[sl] * xx[:, None] + ga[sl] * np.sqrt(np.maximum(xx, 0.0))[:, None] + de[sl]
-        out.append(float(r.max()))
-    return out
+    """Max residual of the ahead and behind rows without the speed rows (toppra holds those with
+    its own LP slack, checked separately)."""
+    return both_end_residuals(p, sd, include_velocity=False)
 
 
 @pytest.fixture(scope="module")
