@@ -113,12 +113,10 @@ def solver_overrides(args, name):
 
 def grid_size_check(solver, problem):
     """A grid solver's N x (M + 1) within solvers.base.MAX_GRID_CELLS (the memory it costs)."""
-    from .solvers.base import MAX_GRID_CELLS
-    M = getattr(solver.settings, "levels", None)
-    if solver.capabilities.grid and M is not None and problem.N * (M + 1) > MAX_GRID_CELLS:
-        cells = problem.N * (M + 1)
-        raise TotpError(f"{problem.N} points x {M} levels: {cells:,} grid cells, above the bound {MAX_GRID_CELLS:,} "
-                        f"(about 32 B each: {32 * cells / 1e9:.1f} GB); use fewer points or levels")
+    from .solvers.base import grid_size_problem
+    bad = grid_size_problem(problem.N, getattr(solver.settings, "levels", None)) if solver.capabilities.grid else ""
+    if bad:
+        raise TotpError(bad)
 
 
 def cmd_run(args):

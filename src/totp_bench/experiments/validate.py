@@ -1,12 +1,12 @@
 """A sweep is checked whole before its first job: every scenario builds, every setting is known to
 the solver it is given to and has a valid value (solvers.base.RANGES, the solvers' choices), and
-every grid fits MAX_GRID_CELLS. Bad input is one TotpError (the CLI: one line, exit 2), never a
-sweep of failed rows. The problems built here stay in jobs' per-process cache, so an in-process
-sweep does not build them twice."""
+every grid fits (solvers.base.grid_size_problem). Bad input is one TotpError (the CLI: one line,
+exit 2), never a sweep of failed rows. The problems built here stay in jobs' per-process cache,
+so an in-process sweep does not build them twice."""
 
 from ..errors import TotpError
 from ..solvers import make_settings, solver_class
-from ..solvers.base import MAX_GRID_CELLS
+from ..solvers.base import grid_size_problem
 from .jobs import problem_for
 
 
@@ -29,8 +29,6 @@ def validate_jobs(jobs):
                 raise TotpError(f"{_scenario_text(job)}: {exc}") from None
         ov = job.settings_overrides()
         st = make_settings(job.solver, ov)          # SettingsError names the setting and the solver
-        if solver_class(job.solver).capabilities.grid:
-            N, M = problems[key].N, int(getattr(st, "levels"))
-            if N * (M + 1) > MAX_GRID_CELLS:
-                raise TotpError(f"solver {job.solver} on {N} points x {M} levels: {N * (M + 1):,} grid cells, above "
-                                f"the bound {MAX_GRID_CELLS:,} (about 32 B each: {32 * N * (M + 1) / 1e9:.1f} GB)")
+        bad = grid_size_problem(problems[key].N, st.levels) if solver_class(job.solver).capabilities.grid else ""
+        if bad:
+            raise TotpError(f"solver {job.solver}: {bad}")

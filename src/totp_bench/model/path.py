@@ -36,6 +36,7 @@ IK_TOL = 1e-10        # residual (m and rad) of the IK solution
 MAX_IK_STEP = 0.002   # largest s step of the continuation (keeps one branch)
 ANCHORED_STEP = 0.01  # largest step from a point already solved nearby (anchors): the second-order
                       # prediction from its q', q'' is within 1e-5 rad there
+SINGULAR = 1e-6      # smallest / largest singular value of J below this: a kinematic singularity
 LATTICE_STEP = 1.0 / 1000  # s step of the fixed continuation lattice of a redundant path (module docstring)
 
 
@@ -200,7 +201,7 @@ class CartesianPath(JointPath):
                 Q[keep[i]], QP[keep[i]], QPP[keep[i]] = q, qp, qpp
         if solve_idx.size:
             sv = np.linalg.svd(Js, compute_uv=False)
-            bad = np.nonzero(sv[:, -1] < 1e-6 * sv[:, 0])[0]
+            bad = np.nonzero(sv[:, -1] < SINGULAR * sv[:, 0])[0]
             if bad.size:
                 raise self._error(f"the path meets a kinematic singularity at s = {targets[solve_idx[bad[0]]]:.6f}")
         return Q, QP, QPP
@@ -225,7 +226,7 @@ class CartesianPath(JointPath):
         except np.linalg.LinAlgError:
             raise self._error(f"the path meets a kinematic singularity at s = {s:.6f}") from None
         sv = np.linalg.svd(J, compute_uv=False)
-        if sv[-1] < 1e-6 * sv[0]:
+        if sv[-1] < SINGULAR * sv[0]:
             raise self._error(f"the path meets a kinematic singularity at s = {s:.6f}")
         return qp, qpp
 

@@ -80,8 +80,7 @@ def check_urdf(urdf: Path, massless, where: str):
     unknown = sorted(set(massless) - set(links))
     if unknown:
         raise RobotFileError(f"{where}: field 'massless_links' names {unknown[0]!r}, not a link of {urdf.name}")
-    for name, link in links.items():
-        _inertial(link, f"{urdf}: link '{name}'", name in massless)
+    inertials = {name: _inertial(link, f"{urdf}: link '{name}'", name in massless) for name, link in links.items()}
     for joint in root.iter("joint"):
         jtype, jname = joint.get("type"), joint.get("name")
         if jtype not in MOVING:
@@ -107,7 +106,7 @@ def check_urdf(urdf: Path, massless, where: str):
             raise RobotFileError(f"{jn}: its <child link> {cname!r} is not a link of the URDF")
         if cname in massless:
             continue
-        inert = _inertial(links[cname], f"{urdf}: link '{cname}'", False)
+        inert = inertials[cname]
         if inert is None or inert[0] <= 0:
             what = "has no <inertial>" if inert is None else "has mass 0"
             raise RobotFileError(f"{urdf}: link '{cname}' (moved by joint '{jname}') {what}; give its mass and "

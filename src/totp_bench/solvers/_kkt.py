@@ -36,6 +36,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..problem.profile import execution_time
+
 TAU = 0.995        # fraction to the boundary
 MU0 = 1e-4         # first barrier parameter (T is scaled to O(1) per step, the rows are O(1))
 MU_MIN = 1e-13
@@ -349,8 +351,7 @@ def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6, near=None):
     dl = np.diff(s)
     rows = stage_rows(problem, near)
     y0 = np.ascontiguousarray(sd_start, dtype=float)
-    T0 = float(np.sum(2.0 * dl / (y0[:-1] + y0[1:])))
-    w = (problem.N - 1) / T0
+    w = (problem.N - 1) / execution_time(s, y0)
     profiles = [y0]
     for _ in range(4):
         red = near_rows(rows, dl, profiles, margin)
@@ -359,11 +360,9 @@ def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6, near=None):
         if not ok or viol <= 1e-9:
             break
         profiles.append(y)
-    T = float(np.sum(2.0 * dl / (y[:-1] + y[1:])))
     hi = np.asarray(hi, float)
-    with np.errstate(divide="ignore"):
-        box = float(np.sum(2.0 * dl / (hi[:-1] + hi[1:])))   # T of the box's top: a bound too, a loose one
-    out = dict(sd=y, T=T, converged=bool(ok), iterations=int(it), T_lower_bound=float("nan"),
+    box = execution_time(s, hi)        # T of the box's top: a bound too, a loose one
+    out = dict(sd=y, T=execution_time(s, y), converged=bool(ok), iterations=int(it), T_lower_bound=float("nan"),
                convex=False, max_violation=viol, box_bound=box)
     if ok:
         lo = np.zeros(problem.N) if lo is None else np.asarray(lo, float)

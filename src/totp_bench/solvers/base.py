@@ -134,6 +134,15 @@ RANGES = {   # numeric settings: finite, within [low, high]
 }
 
 
+def grid_size_problem(points: int, levels) -> str:
+    """A grid of `points` x (`levels` + 1) cells above MAX_GRID_CELLS, as text; "" if it fits."""
+    if levels is None or points * (levels + 1) <= MAX_GRID_CELLS:
+        return ""
+    cells = points * (levels + 1)
+    return (f"{points} points x {levels} levels: {cells:,} grid cells, above the bound {MAX_GRID_CELLS:,} "
+            f"(about 32 B each: {32 * cells / 1e9:.1f} GB); use fewer points or levels")
+
+
 def settings_problem(solver_cls, st) -> str:
     """The first setting of `st` outside its valid values (RANGES, the solver's choices), as text
     naming it; "" if none."""

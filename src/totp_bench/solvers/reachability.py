@@ -76,6 +76,13 @@ KERNEL_RTOL = 1e-8   # rows and the u-interval kernel are two codings of one lim
 OK, EMPTY, NO_CONVERGENCE, START, OUTSIDE, KERNEL = range(6)
 
 
+@njit(cache=True, inline="always")
+def _in_kernel(u, lo, hi):
+    """u inside the kernel's u-interval [lo, hi] up to KERNEL_RTOL; lo = inf marks an infeasible state."""
+    slack = KERNEL_RTOL * (1.0 + abs(lo) + abs(hi))
+    return lo != math.inf and lo - slack <= u <= hi + slack
+
+
 # --- quadratics ------------------------------------------------------------------------
 @njit(cache=True, inline="always")
 def _quad(c2, c1, c0, y):
@@ -364,10 +371,7 @@ def greedy_forward(s, klo, khi, up, nup, lo, nlo, st, nst, tol, kargs):
             return y, k, OUTSIDE, capped, unproven
         u = (y1 * y1 - yk * yk) / (2.0 * dk)
         ulo, uhi = accel_bounds_arrays(k, yk, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
-        if ulo == math.inf:               # the kernel's mark of an infeasible state
-            return y, k, KERNEL, capped, unproven
-        slack = KERNEL_RTOL * (1.0 + abs(ulo) + abs(uhi))
-        if not (ulo - slack <= u <= uhi + slack):
+        if not _in_kernel(u, ulo, uhi):
             return y, k, KERNEL, capped, unproven
         y[k + 1] = y1
     return y, -1, OK, capped, unproven
@@ -464,8 +468,7 @@ def greedy_segments(s, klo, khi, args):
             return y, k, OUTSIDE
         m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
         flo, fhi = accel_bounds_arrays(k + 1, math.sqrt(max(x1, 0.0)), m, cL, f, gL, qp, qL, vmax, amax, lw, lT, ln)
-        fslack = KERNEL_RTOL * (1.0 + abs(flo) + abs(fhi))
-        if flo == math.inf or not (flo - fslack <= u <= fhi + fslack):
+        if not _in_kernel(u, flo, fhi):
             return y, k, KERNEL
         y[k + 1] = math.sqrt(max(x1, 0.0))
     return y, -1, OK
@@ -481,13 +484,11 @@ def verify_steps(s, y, args):
     for k in range(s.size - 1):
         u = (y[k + 1] ** 2 - y[k] ** 2) / (2.0 * (s[k + 1] - s[k]))
         lo, hi = accel_bounds_arrays(k, y[k], m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
-        if lo == math.inf or not (lo - KERNEL_RTOL * (1.0 + abs(lo) + abs(hi)) <= u
-                                  <= hi + KERNEL_RTOL * (1.0 + abs(lo) + abs(hi))):
+        if not _in_kernel(u, lo, hi):
             return k
         if interp:
             lo, hi = accel_bounds_arrays(k + 1, y[k + 1], m, cL, f, gL, qp, qL, vmax, amax, lw, lT, ln)
-            if lo == math.inf or not (lo - KERNEL_RTOL * (1.0 + abs(lo) + abs(hi)) <= u
-                                      <= hi + KERNEL_RTOL * (1.0 + abs(lo) + abs(hi))):
+            if not _in_kernel(u, lo, hi):
                 return k
     return -1
 
@@ -594,14 +595,8 @@ class Reachability(Solver):
         if not unproven.any():
             return Solution(self.name, problem.s.copy(), sd, "optimal", exact=True, extras=extras, **times)
         hi = upper_profile(problem.s, klo, khi, tables[0], tables[1])
-        if self.settings.exact:
-            t2 = time.perf_counter()
-            res = polish(problem, sd, hi, klo, near=near)
-            times["solve_time"] += time.perf_counter() - t2
-            sol = self._polished(problem, sd, res, extras, times)
-            if sol is not None:
-                return sol
-        return self._unproven(problem, sd, execution_time(problem.s, hi), extras, times)
+        sol = self._exact(problem, sd, lambda: polish(problem, sd, hi, klo, near=near), extras, times)
+        return sol if sol is not None else self._unproven(problem, sd, execution_time(problem.s, hi), extras, times)
 
     def _solve_segments(self, problem, t0) -> Solution:
         """The interpolation scheme (module docstring): sets and greedy pass on segment intervals."""
@@ -617,20 +612,22 @@ class Reachability(Solver):
         if bad is not None:
             return bad
         extras = {"controllable_sets": np.stack([klo**2, khi**2], 1)}
-        if self.settings.exact:
-            t2 = time.perf_counter()
-            res = certified_bound(problem, sd)
-            times["solve_time"] += time.perf_counter() - t2
-            sol = self._polished(problem, sd, res, extras, times)
-            if sol is not None:
-                return sol
+        sol = self._exact(problem, sd, lambda: certified_bound(problem, sd), extras, times)
+        if sol is not None:
+            return sol
         return Solution(self.name, problem.s.copy(), sd, self.settings.greedy_failure, exact=True, extras=extras,
                         reason="interpolation scheme: the greedy pass is not proven optimal there", **times)
 
-    def _polished(self, problem, sd, res, extras, times) -> Solution | None:
-        """The interior point's profile (module docstring of _kkt) when it converged, is feasible
-        (rows to 1e-9, the kernel to KERNEL_RTOL) and is no slower than the greedy one; its status
-        is "optimal" when the certified lower bound meets T within opt_tol. None otherwise."""
+    def _exact(self, problem, sd, interior_point, extras, times) -> Solution | None:
+        """With setting exact: the interior point's profile (module docstring of _kkt; its time
+        counted in solve_time) when it converged, is feasible (rows to 1e-9, the kernel to
+        KERNEL_RTOL) and is no slower than the greedy one; its status is "optimal" when the
+        certified lower bound meets T within opt_tol. None otherwise (or without exact)."""
+        if not self.settings.exact:
+            return None
+        t0 = time.perf_counter()
+        res = interior_point()
+        times["solve_time"] += time.perf_counter() - t0
         if not res.get("converged") or res["max_violation"] > 1e-9:
             return None
         T_greedy = execution_time(problem.s, sd)
