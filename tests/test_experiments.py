@@ -162,3 +162,21 @@ def test_learning_curves_are_stored_as_their_change_points():
     assert len(e) == 7 and e[-1] == ep[-1]
     idx = np.searchsorted(e, ep, side="right") - 1
     np.testing.assert_array_equal(r[idx], ret)
+
+
+def test_a_learning_curve_is_stored_beside_the_profile(tmp_path):
+    """profiles/<key>.npz holds s, sd, mvc; profiles/<key>.curve.npz the curve (left out of the
+    committed runs by .gitignore); arrays() gives both, and the profile alone without the curve."""
+    import numpy as np
+    from totp_bench.experiments.store import ResultStore
+    store = ResultStore(tmp_path)
+    arrays = {"s": np.linspace(0, 1, 5), "sd": np.ones(5), "curve_episode": np.arange(3), "curve_return": np.ones(3)}
+    store.add({"key": "k1", "tag": "t", "job": "{}", "status": "feasible", "solver": "iql"}, arrays)
+    with np.load(tmp_path / "profiles" / "k1.npz") as z:
+        assert sorted(z.files) == ["s", "sd"]
+    with np.load(tmp_path / "profiles" / "k1.curve.npz") as z:
+        assert sorted(z.files) == ["curve_episode", "curve_return"]
+    got = ResultStore(tmp_path).arrays("k1")
+    assert all(np.array_equal(got[k], v) for k, v in arrays.items())
+    (tmp_path / "profiles" / "k1.curve.npz").unlink()
+    assert sorted(ResultStore(tmp_path).arrays("k1")) == ["s", "sd"]

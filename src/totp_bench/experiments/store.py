@@ -1,6 +1,9 @@
 """Sweep results on disk: results.csv (long format, one row per run, written whole after every
-finished run: temporary file + rename) and profiles/<key>.npz (the arrays of each run).
-Resuming: keys already in results.csv are skipped unless rerun is asked for."""
+finished run: temporary file + rename), profiles/<key>.npz (the profile arrays of each run: s,
+sd, mvc) and profiles/<key>.curve.npz (its learning curve, where it has one: the bulk of a
+learner sweep, 7 of 7.7 MB in the reference reproduce run, kept apart so that a committed run can
+leave it out; .gitignore does). Resuming: keys already in results.csv are skipped unless rerun is
+asked for."""
 
 import json
 from pathlib import Path
@@ -12,6 +15,7 @@ from ..errors import TotpError
 from ..evaluation.run import SUMMARY_COLUMNS
 from ..atomic import atomic_open, write_frame
 
+CURVE = "curve_"   # arrays named curve_* (the learning curve) go to profiles/<key>.curve.npz
 META_COLUMNS = ["key", "tag", "job", "settings", "versions", "finished_utc"]
 COLUMNS = SUMMARY_COLUMNS + META_COLUMNS
 
@@ -50,10 +54,12 @@ class ResultStore:
         return set(self.frame.loc[self.frame["status"].astype(str) != "failed", "key"].astype(str))
 
     def add(self, row: dict, arrays: dict):
-        if arrays:
-            self.profiles.mkdir(parents=True, exist_ok=True)
-            with atomic_open(self.profiles / f"{row['key']}.npz", "wb") as fh:
-                np.savez_compressed(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+        for suffix, part in (("", {k: v for k, v in arrays.items() if not k.startswith(CURVE)}),
+                             (".curve", {k: v for k, v in arrays.items() if k.startswith(CURVE)})):
+            if part:
+                self.profiles.mkdir(parents=True, exist_ok=True)
+                with atomic_open(self.profiles / f"{row['key']}{suffix}.npz", "wb") as fh:
+                    np.savez_compressed(fh, **{k: np.asarray(v) for k, v in part.items()})
         new = pd.DataFrame([{c: row.get(c, "") for c in COLUMNS}], columns=COLUMNS)
         keep = self.frame[self.frame["key"].astype(str) != str(row["key"])] if len(self.frame) else self.frame
         frame = new if not len(keep) else pd.concat([keep, new], ignore_index=True)
@@ -61,11 +67,13 @@ class ResultStore:
         write_frame(self.csv, self.frame)
 
     def arrays(self, key: str) -> dict:
-        p = self.profiles / f"{key}.npz"
-        if not p.exists():
-            return {}
-        with np.load(p) as z:
-            return {k: z[k] for k in z.files}
+        """The arrays of a run: its profile and, where present, its learning curve."""
+        out = {}
+        for p in (self.profiles / f"{key}.npz", self.profiles / f"{key}.curve.npz"):
+            if p.exists():
+                with np.load(p) as z:
+                    out.update({k: z[k] for k in z.files})
+        return out
 
     def write_meta(self, meta: dict):
         with atomic_open(self.outdir / "sweep.json", "w") as fh:
