@@ -129,8 +129,8 @@ def part_b(robot, path):
 
 
 def part_c():
-    cases = [("puma560", None), ("ur5", None), ("puma560", str(REPO / "paths" / "puma560_tight_blends.toml")),
-             ("gsk_rb03a1", str(REPO / "paths" / "gsk_rb03a1_polyline.toml"))]
+    cases = [("puma560", None), ("ur5", None), ("puma560", "puma560_tight_blends"),
+             ("gsk_rb03a1", "gsk_rb03a1_polyline")]
     rows = []
     for robot, path in cases:
         base = build(Scenario(robot=robot, path=path))

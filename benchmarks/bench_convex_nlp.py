@@ -13,8 +13,7 @@ from pathlib import Path
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
-from totp_bench.solvers.casadi_ import clear_compiled_graphs
-from totp_bench.solvers.socp import clear_compiled_models
+from totp_bench.caches import clear_all
 
 ONE_JOINT = Path(__file__).resolve().parents[1] / "tests" / "data" / "one_joint"
 SCENARIOS = {"convex": Scenario(torque="constant", friction="coulomb"), "full": Scenario()}
@@ -23,8 +22,7 @@ REPEAT = 5
 
 
 def cold(name, problem):
-    clear_compiled_models()
-    clear_compiled_graphs()
+    clear_all()
     return make_solver(name).solve(problem)
 
 

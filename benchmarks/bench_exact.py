@@ -16,23 +16,22 @@ from pathlib import Path
 import pandas as pd
 
 from totp_bench.evaluation.metrics import execution_time
-from totp_bench.locations import project_root
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.provenance import provenance
 from totp_bench.solvers import make_solver
 
-PATHS = project_root() / "paths"
+REPO = Path(__file__).resolve().parents[1]
 CASES = {
     "reference, 527 selective": Scenario(),
     "reference, 2000 uniform": Scenario(discretisation="uniform", points=2000),
     "reference, 527 selective, interpolation": Scenario(scheme="interpolation"),
-    "PUMA 560 tight corners, 60 uniform": Scenario(robot="puma560", path=str(PATHS / "puma560_tight_blends.toml"),
+    "PUMA 560 tight corners, 60 uniform": Scenario(robot="puma560", path="puma560_tight_blends",
                                                    discretisation="uniform", points=60),
-    "UR5 triangle, 200 uniform": Scenario(robot="ur5", path=str(PATHS / "ur5_triangle.toml"),
+    "UR5 triangle, 200 uniform": Scenario(robot="ur5", path="ur5_triangle",
                                           discretisation="uniform", points=200),
-    "xArm 7 square, 60 uniform": Scenario(robot="xarm7", path=str(PATHS / "xarm7_square.toml"),
+    "xArm 7 square, 60 uniform": Scenario(robot="xarm7", path="xarm7_square",
                                           discretisation="uniform", points=60),
-    "xArm 7 square, 527 selective": Scenario(robot="xarm7", path=str(PATHS / "xarm7_square.toml")),
+    "xArm 7 square, 527 selective": Scenario(robot="xarm7", path="xarm7_square"),
 }
 WARMUP = 3
 REPEAT = 25
@@ -41,7 +40,7 @@ REPEAT = 25
 def _commit():
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              cwd=project_root(), timeout=10).stdout.strip() or "?"
+                              cwd=REPO, timeout=10).stdout.strip() or "?"
     except (OSError, subprocess.SubprocessError):
         return "?"
 
@@ -53,7 +52,7 @@ def timed(solver, problem):
     return sols[-1], statistics.median(s.computation_time for s in sols)
 
 
-def main(out=project_root() / "results" / "exact"):
+def main(out=REPO / "results" / "exact"):
     rows = []
     for name, sc in CASES.items():
         p = build(sc)

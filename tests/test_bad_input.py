@@ -11,10 +11,11 @@ import pandas as pd
 import pytest
 
 from conftest import DATA
+from totp_bench.locations import package_data
 from totp_bench.cli import main
 from totp_bench.experiments.store import ResultStore
 
-REFERENCE = Path(__file__).parents[1] / "robots" / "gsk_rb03a1"
+REFERENCE = package_data() / "robots" / "gsk_rb03a1"
 SMALL = ["--points", "40", "--quiet"]
 
 

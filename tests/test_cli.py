@@ -8,6 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from totp_bench.locations import package_data
 from totp_bench.cli import main
 from totp_bench.evaluation.run import SUMMARY_COLUMNS
 from conftest import DATA
@@ -47,7 +48,7 @@ def test_solvers_lists_the_registry(capsys):
 
 
 def _bad_robot(tmp_path, edit):
-    src = Path(__file__).parents[1] / "robots" / "gsk_rb03a1"
+    src = package_data() / "robots" / "gsk_rb03a1"
     dst = tmp_path / "bad_robot"
     shutil.copytree(src, dst)
     toml = dst / "robot.toml"

@@ -11,10 +11,11 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
+from totp_bench.locations import package_data
 from totp_bench.errors import RobotFileError
 from totp_bench.model import load_robot
 
-REFERENCE = Path(__file__).parents[1] / "robots" / "gsk_rb03a1"
+REFERENCE = package_data() / "robots" / "gsk_rb03a1"
 BASE_DOC = tomllib.loads((REFERENCE / "robot.toml").read_text())
 HYPOTHESIS = settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -109,7 +110,7 @@ CASES = {
     "missing urdf": (_del(("robot", "urdf")), "[robot]: missing field 'urdf'"),
     "urdf file missing": (_set(("robot", "urdf"), "nope.urdf"), "field 'urdf' names"),
     "urdf of wrong type": (_set(("robot", "urdf"), 3), "field 'urdf' must be a file name or a table"),
-    "urdf not a URDF": (_set(("robot", "urdf"), "stadium.toml"), "could not read the URDF"),
+    "urdf not a URDF": (_set(("robot", "urdf"), "robot.toml"), "could not read the URDF"),
     "package not installed": (_set(("robot", "urdf"), {"package": "no-such-package-zz", "file": "a.urdf"}),
                               "names package 'no-such-package-zz', which is not installed"),
     "package file missing": (_set(("robot", "urdf"), {"package": "example-robot-data", "file": "robots/nope.urdf"}),
@@ -183,7 +184,7 @@ def test_drive_file_missing_or_a_folder(tmp_path):
     with pytest.raises(RobotFileError, match="robot.toml: file not found"):
         load_robot(tmp_path / "robot")
     (tmp_path / "robot" / "robot.toml").mkdir()
-    with pytest.raises(RobotFileError, match="robot.toml: cannot be read"):
+    with pytest.raises(RobotFileError, match="robot.toml: a folder, not a file"):
         load_robot(tmp_path / "robot")
 
 

@@ -9,8 +9,8 @@ import pytest
 from totp_bench.problem.profile import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
-from totp_bench.solvers.casadi_ import _NLPS, nlp_data
-from totp_bench.solvers.socp import Rows, tangent_bound
+from totp_bench.solvers.casadi_ import GRAPHS, nlp_data
+from totp_bench.solvers._rows import Rows, tangent_bound
 from conftest import both_end_residuals
 
 SOLVERS = ("socp", "scp", "casadi")
@@ -192,7 +192,7 @@ def test_interpolation_is_slower_than_collocation_and_the_cache_keeps_schemes_ap
         # more rows: the interpolation optimum cannot be faster
         assert T(solved["small", name]) >= T(col[name]) * (1 - 1e-9)
     N = small["collocation"].N
-    schemes = {key[2] for key in _NLPS if key[0] == N}
+    schemes = {key[2] for key in GRAPHS.keys() if key[0] == N}
     assert {"collocation", "interpolation"} <= schemes
     again = make_solver("socp").solve(small["interpolation"])
     assert again.extras["compiled_from_cache"]

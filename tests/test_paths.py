@@ -2,18 +2,17 @@
 breakpoints), the stadium in any plane, IK of every shipped path file, and every malformed or
 unreachable path file with its clear error."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from totp_bench.errors import PathError
+from totp_bench.locations import package_data
 from totp_bench.model import list_robots, load_robot
 from totp_bench.model.geometry import Polyline, Stadium
 from totp_bench.model.path import load_path
 from conftest import DATA
 
-ROOT = Path(__file__).parents[1]
 DOWN = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]  # the reference arm's flange pointing down
 
 
@@ -133,9 +132,12 @@ def test_stadium_rejects_a_bad_placement():
 
 # --- path files: every shipped one is followed ----------------------------------------------
 def shipped_path_files():
-    """(robot, path file): every robot's default path and every file of paths/ (robot by prefix)."""
+    """(robot, path file): every robot's default path and every other shipped path file (robot by prefix)."""
     out = [(name, load_robot(name).default_path) for name in list_robots()]
-    for f in sorted((ROOT / "paths").glob("*.toml")):
+    defaults = {p for _, p in out}
+    for f in sorted((package_data() / "paths").glob("*.toml")):
+        if f in defaults:
+            continue
         out += [(name, f) for name in list_robots() if f.name.startswith(name + "_")]
     return out
 

@@ -199,7 +199,7 @@ def test_root_walk_steps_are_exact(a, b, c, y):
 
 
 # --- the exact optimum where the greedy pass is not optimal (solvers/_kkt.py) -----------------
-PUMA_CORNERS = dict(robot="puma560", path="paths/puma560_tight_blends.toml", discretisation="uniform", points=60)
+PUMA_CORNERS = dict(robot="puma560", path="puma560_tight_blends", discretisation="uniform", points=60)
 
 
 @pytest.fixture(scope="module")
@@ -208,15 +208,12 @@ def greedy_failing(small_problem):
     (casadi agrees to 1e-8) and how far the greedy pass alone is above it (measured): PUMA 60-point
     corners (4.8 % / 4.1 %), UR5 triangle at 200 points (1.1e-4), xArm 7 square at 60 points
     (4.2 %), and the uniform 60-point reference."""
-    from totp_bench.locations import project_root
-    corners = {k: v for k, v in PUMA_CORNERS.items()}
-    corners["path"] = str(project_root() / corners["path"])
-    paths = project_root() / "paths"
+    corners = dict(PUMA_CORNERS)
     return {"puma-convex": (build(Scenario(**corners, torque="constant", friction="none")), 1.2476714945, 0.04),
             "puma-full": (build(Scenario(**corners)), 1.2681647168, 0.04),
-            "ur5-triangle": (build(Scenario(robot="ur5", path=str(paths / "ur5_triangle.toml"),
+            "ur5-triangle": (build(Scenario(robot="ur5", path="ur5_triangle",
                                             discretisation="uniform", points=200)), 0.500063025748, 1e-4),
-            "xarm7-square": (build(Scenario(robot="xarm7", path=str(paths / "xarm7_square.toml"),
+            "xarm7-square": (build(Scenario(robot="xarm7", path="xarm7_square",
                                             discretisation="uniform", points=60)), 0.830245496579, 0.04),
             "reference-60": (small_problem, None, 0.0)}
 

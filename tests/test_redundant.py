@@ -11,12 +11,11 @@ import pytest
 
 from totp_bench.cli import main
 from totp_bench.evaluation.check_file import check_trajectory_file
-from totp_bench.locations import project_root
 from totp_bench.model import load_robot
 from totp_bench.model.geometry import Circle
-from totp_bench.model.path import load_path
+from totp_bench.model.path import find_path_file, load_path
 
-CLOSED = str(project_root() / "paths" / "xarm7_circle_closed.toml")
+CLOSED = find_path_file("xarm7_circle_closed")
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from totp_bench.locations import package_data
 from totp_bench.cli import main
 from totp_bench.evaluation import check_profile
 from totp_bench.evaluation.metrics import execution_time
@@ -19,7 +20,7 @@ from totp_bench.model.check_robot import check_robot
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import REGISTRY, make_solver
 
-ROBOTS_DIR = Path(__file__).parents[1] / "robots"
+ROBOTS_DIR = package_data() / "robots"
 SHIPPED = ("gsk_rb03a1", "puma560", "ur5")
 
 # PUMA 560, Corke & Armstrong-Helouvry 1994 (robotics-toolbox-python models/DH/Puma560.py):
@@ -220,18 +221,20 @@ def test_check_robot_without_a_path(tmp_path, capsys):
     bare = tmp_path / "bare"
     shutil.copytree(ROBOTS_DIR / "puma560", bare)
     toml = bare / "robot.toml"
-    toml.write_text(toml.read_text().replace('default_path = "path.toml"\n', ""))
+    toml.write_text(toml.read_text().replace('default_path = "puma560_tilted_rectangle"\n', ""))
     assert main(["check-robot", "--robot", str(bare)]) == 0
     assert "no path: the path check is skipped" in capsys.readouterr().out
 
 
 # --- the independent check on every shipped robot and path --------------------------------------
 def shipped_cases():
-    """(robot, path file or None for its default) of every shipped robot and every file of paths/
-    (named after its robot)."""
-    from totp_bench.locations import project_root
+    """(robot, path file or None for its default) of every shipped robot and every shipped path
+    file that is not a robot's default (named after its robot)."""
     cases = [(name, None) for name in list_robots()]
-    for f in sorted((project_root() / "paths").glob("*.toml")):
+    defaults = {load_robot(name).default_path for name in list_robots()}
+    for f in sorted((package_data() / "paths").glob("*.toml")):
+        if f in defaults:
+            continue
         robot = next((r for r in list_robots() if f.name.startswith(r + "_")), None)
         assert robot is not None, f"{f.name}: no robot of that name"
         cases.append((robot, str(f)))

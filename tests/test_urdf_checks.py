@@ -12,11 +12,12 @@ import pinocchio as pin
 import pytest
 
 from conftest import DATA
+from totp_bench.locations import package_data
 from totp_bench.cli import main
 from totp_bench.errors import RobotFileError
 from totp_bench.model import load_robot
 
-REFERENCE = Path(__file__).parents[1] / "robots" / "gsk_rb03a1"
+REFERENCE = package_data() / "robots" / "gsk_rb03a1"
 LINK2 = ('<mass value="3.909"/>', '<inertia ixx="0.0477" iyy="0.0329" izz="0.0205" ixy="0" ixz="0" iyz="0"/>')
 
 

@@ -1,4 +1,5 @@
-"""Command line: `totp-bench run`, `totp-bench solvers`, `totp-bench robots`, `totp-bench check-robot`, ...
+"""Command line: `totp-bench run`, `compare`, `reproduce`, `check`, `plot`, `solvers`, `settings`,
+`robots`, `paths`, `check-robot`.
 
 Every TotpError (bad robot file, unreachable path, unknown solver, bad setting) is printed as one
 clear line on stderr and the command exits with status 2, without a traceback."""
@@ -10,7 +11,7 @@ import sys
 from pathlib import Path
 
 from .errors import TotpError
-from .locations import results_dir
+from .locations import RESULTS, default_results
 from .model.robot import FRICTION_MODES, TORQUE_MODES
 
 EXIT_USAGE = 2
@@ -34,8 +35,8 @@ def _parse_grid(text):
 
 
 def add_scenario_args(p):
-    p.add_argument("--robot", default="gsk_rb03a1", help="robot name under robots/ or a robot folder")
-    p.add_argument("--path", default=None, help="path file (default: the robot's default path)")
+    p.add_argument("--robot", default="gsk_rb03a1", help="robot name (totp-bench robots) or a robot folder")
+    p.add_argument("--path", default=None, help="path name (totp-bench paths) or file (default: the robot's default path)")
     p.add_argument("--torque", choices=TORQUE_MODES, default="speed-dependent")
     p.add_argument("--friction", choices=FRICTION_MODES, default="full")
     p.add_argument("--points", type=int, default=None,
@@ -112,8 +113,8 @@ def solver_overrides(args, name):
 
 
 def grid_size_check(solver, problem):
-    """A grid solver's N x (M + 1) within solvers.base.MAX_GRID_CELLS (the memory it costs)."""
-    from .solvers.base import grid_size_problem
+    """A grid solver's N x (M + 1) within solvers.settings.MAX_GRID_CELLS (the memory it costs)."""
+    from .solvers.settings import grid_size_problem
     bad = grid_size_problem(problem.N, getattr(solver.settings, "levels", None)) if solver.capabilities.grid else ""
     if bad:
         raise TotpError(bad)
@@ -136,7 +137,7 @@ def cmd_run(args):
     grid_size_check(solver, problem)
     result = run(problem, solver, check=not args.no_check, rate=rate, certify=certify, max_rounds=max_rounds,
                  keep_samples=True)
-    out = Path(args.out) if args.out else results_dir() / "runs" / args.solver
+    out = Path(args.out) if args.out else default_results() / "runs" / args.solver
     write_run(out, result, scenario=vars(scenario))
     r = result.row
     print(f"{r['solver']} on {r['robot']} / {r['path']}: torque {r['torque']}, friction {r['friction']}, "
@@ -146,7 +147,8 @@ def cmd_run(args):
     if result.solution.ok:
         print(f"  execution time      {r['execution_time']:.6f} s")
         print(f"  return              {r['return']:.4f}")
-    print(f"  computation time    {r['computation_time']:.4f} s (build {r['build_time']:.4f}, solve {r['solve_time']:.4f})")
+    print(f"  computation time    {r['computation_time']:.4f} s (build {r['build_time']:.4f}, solve {r['solve_time']:.4f})"
+          + (f"; loading compiled code before it {r['load_time']:.2f} s, not counted" if r["load_time"] else ""))
     if r["first_success_episode"] != "" or r["converged"] != "":
         conv = f"yes, at episode {r['convergence_episode']}" if r["convergence_episode"] != "" else "no"
         print(f"  first success       episode {r['first_success_episode']}; converged {conv}")
@@ -171,18 +173,32 @@ def cmd_run(args):
 
 
 def cmd_solvers(args):
-    from .solvers import REGISTRY
+    from .solvers import REGISTRY, UNAVAILABLE
     print(f"{'solver':<14} {'viscous':<8} {'speed-dep':<10} {'grid':<5} summary")
     for name in sorted(REGISTRY):
         cls = REGISTRY[name]
         c = cls.capabilities
         yn = lambda b: "yes" if b else "no"  # noqa: E731
         print(f"{name:<14} {yn(c.viscous_friction):<8} {yn(c.speed_dependent_torque):<10} {yn(c.grid):<5} {cls.summary}")
+    for name in sorted(UNAVAILABLE):
+        print(f"{name:<14} UNAVAILABLE: {UNAVAILABLE[name]}")
+    return 0
+
+
+def cmd_settings(args):
+    from .solvers import solver_class
+    from .solvers.settings import settings_file, template
+    solver_class(args.solver)   # unknown or unavailable: one line
+    print(template(args.solver), end="")
+    user = settings_file(args.solver)
+    if user is not None:
+        print(f"# in use over these defaults: {user}")
     return 0
 
 
 def cmd_robots(args):
-    from .model.robot import list_robots, load_robot
+    from .locations import describe
+    from .model.robot_file import list_robots, load_robot
     broken = 0
     for name in list_robots():
         try:
@@ -191,13 +207,29 @@ def cmd_robots(args):
             print(f"{name:<14} BROKEN: {exc}")
             broken += 1
             continue
-        print(f"{name:<14} {r.nq} joints  {r.description}")
+        print(f"{name:<14} {r.nq} joints  {r.folder}  {r.description}")
+    print(f"(search path: {describe('robots')})")
     return 1 if broken else 0
+
+
+def cmd_paths(args):
+    from .locations import describe, find, names
+    from .tomlfile import load_toml
+    for name in names("paths"):
+        f = find("paths", name)
+        try:
+            table = load_toml(f, TotpError).get("path", {})
+            what = f"{table.get('type', '?')}: {table.get('name', name)}"
+        except TotpError as exc:
+            what = f"BROKEN: {exc}"
+        print(f"{name:<28} {what}  ({f})")
+    print(f"(search path: {describe('paths')})")
+    return 0
 
 
 def cmd_check_robot(args):
     from .model.check_robot import check_robot, render
-    from .model.robot import load_robot
+    from .model.robot_file import load_robot
     print(render(check_robot(load_robot(args.robot), args.path)))
     return 0
 
@@ -289,7 +321,7 @@ def cmd_compare(args):
                                                 friction=friction, discretisation=disc, points=pts, levels=M,
                                                 seed=r, overrides=per_solver[name], tag="compare",
                                                 scheme=scheme, certify=certify, rate=rate, max_rounds=max_rounds))
-    out = Path(args.out) if args.out else results_dir() / "compare"
+    out = Path(args.out) if args.out else default_results() / "compare"
     validate_jobs(jobs)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
                       meta={"command": "compare", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
@@ -306,7 +338,7 @@ def cmd_reproduce(args):
     if not grids:
         raise TotpError(f"--levels {args.levels!r}: give at least one M")
     jobs = paper.jobs_for(args.table, args.repeat, grids, args.points)
-    out = Path(args.out) if args.out else results_dir() / "reproduce"
+    out = Path(args.out) if args.out else default_results() / "reproduce"
     validate_jobs(jobs)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
                       meta={"command": "reproduce", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
@@ -369,7 +401,7 @@ def add_sweep_args(p, default_repeat):
                         "(the rows not run stay absent, so a rerun does them), and wait at most this long "
                         "(30 s at most) to reach the scheduler [s, default 60]")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
-    p.add_argument("--out", default=None)
+    p.add_argument("--out", default=None, help=f"output folder (default ./{RESULTS}/COMMAND)")
 
 
 def build_parser():
@@ -381,16 +413,21 @@ def build_parser():
     r.add_argument("--seed", type=int, default=None)
     r.add_argument("--prior", default=None, choices=["true", "false"], help="learners: prior knowledge on/off")
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a solver setting")
-    r.add_argument("--out", default=None, help="output folder (default results/runs/SOLVER)")
+    r.add_argument("--out", default=None, help=f"output folder (default ./{RESULTS}/runs/SOLVER)")
     r.add_argument("--no-check", action="store_true", help="skip the independent 1 kHz torque check")
     add_executability_args(r)
     r.set_defaults(func=cmd_run)
     s = sub.add_parser("solvers", help="list the registered solvers and what each represents exactly")
     s.set_defaults(func=cmd_solvers)
-    rb = sub.add_parser("robots", help="list the robots found under robots/")
+    st = sub.add_parser("settings", help="a solver's settings and their defaults, as a settings file")
+    st.add_argument("solver")
+    st.set_defaults(func=cmd_settings)
+    rb = sub.add_parser("robots", help="list the robots on the search path (TOTP_BENCH_HOME, then the package)")
     rb.set_defaults(func=cmd_robots)
+    pa = sub.add_parser("paths", help="list the path files on the search path (TOTP_BENCH_HOME, then the package)")
+    pa.set_defaults(func=cmd_paths)
     cr = sub.add_parser("check-robot", help="a robot's drive, friction and gravity figures, to hold against hand figures")
-    cr.add_argument("--robot", default="gsk_rb03a1", help="robot name under robots/ or a robot folder")
+    cr.add_argument("--robot", default="gsk_rb03a1", help="robot name (totp-bench robots) or a robot folder")
     cr.add_argument("--path", default=None, help="path file for the gravity check (default: the robot's default path)")
     cr.set_defaults(func=cmd_check_robot)
     c = sub.add_parser("compare", help="every (solver, scenario, grid, seed) combination: results.csv, report.md, figures")

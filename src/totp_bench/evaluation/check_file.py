@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import TotpError
-from ..model.robot import load_robot
+from ..model.robot_file import load_robot
 from ..problem.scenario import load_scenario_path
 from .checker import check_profile, check_samples
 from .metrics import execution_time

@@ -1,6 +1,13 @@
 """Solve one problem with one solver and evaluate it the same way for every solver: metrics from
 the profile, the independent check, and the summary row of the paper's figures; with `certify`,
-the certified refinement loop (certify.py) around the solve."""
+the certified refinement loop (certify.py) around the solve.
+
+Computation times are counted the same way for every solver and every command (caches.py):
+- one warm-up solve on the first WARM_UP_POINTS points per solver and process loads the compiled
+  code (numba kernels) before the timed solve, as the paper's MATLAB times exclude MATLAB's
+  start-up; its wall time is reported as its own column, `load_time` (0 when already loaded);
+- the timed solve gets the problem without its cached MVC (DiscreteProblem.uncached), so every
+  solver pays for the shared precomputation it uses, whatever ran before it in the process."""
 
 import dataclasses
 import time
@@ -14,6 +21,8 @@ from .certify import Certification, certify as certify_loop
 from .checker import CheckReport, check_solution
 from .metrics import metrics
 
+WARM_UP_POINTS = 12
+_WARM: set = set()            # solvers whose compiled code is loaded in this process (warm_up)
 UNCERTIFIED = "uncertified"   # status of a run whose certification failed (the profile holds at grid points)
 
 SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "grid_m", "seed", "status",
@@ -23,7 +32,9 @@ SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "g
                    "max_grid_violation_pct", "exact", "build_time", "solve_time", "discretisation", "reason",
                    # executability (the constraint scheme and certified refinement)
                    "scheme", "check_rate_hz", "executable", "certified", "certify_tolerance_pct", "certify_rounds",
-                   "final_points", "execution_time_uncertified", "initial_points"]
+                   "final_points", "execution_time_uncertified", "initial_points",
+                   # the one-off loading of compiled code before the timed solve (not in computation_time)
+                   "load_time"]
 
 
 @dataclass
@@ -36,9 +47,25 @@ class RunResult:
     certification: Certification | None = None
 
 
+def warm_up(solver, problem) -> float:
+    """Run a solver once on the first few points before its timed run, so that its computation
+    time does not include the one-off loading of compiled (numba) code. Once per solver and
+    process; failures are ignored. Returns the seconds it took (0 when the solver was warm)."""
+    if solver.name in _WARM:
+        return 0.0
+    _WARM.add(solver.name)
+    t0 = time.perf_counter()
+    try:
+        solver.solve(problem.head(min(WARM_UP_POINTS, problem.N)))
+    except Exception:  # noqa: BLE001 - a warm-up only
+        pass
+    return time.perf_counter() - t0
+
+
 def solve_safely(solver, problem, warm=None) -> Solution:
     """A solver that raises becomes a failed Solution with the reason (sweeps go on). `warm`
     (s, sd) is passed to the solvers that take a warm start."""
+    problem = problem.uncached()
     t0 = time.perf_counter()
     try:
         if warm is not None and solver.warm_startable:
@@ -56,7 +83,8 @@ def _blank(v):
     return "" if v is None else v
 
 
-def summary_row(problem, solver, solution, check, cert=None, initial_points=None, verdict_tol=None) -> dict:
+def summary_row(problem, solver, solution, check, cert=None, initial_points=None, verdict_tol=None,
+                load_time=0.0) -> dict:
     m = metrics(solution)
     st = solver.settings
     grid = solver.capabilities.grid
@@ -87,12 +115,15 @@ def summary_row(problem, solver, solution, check, cert=None, initial_points=None
         "execution_time_uncertified": (cert.execution_time_uncertified if cert else
                                        (m.execution_time if solution.ok else "")),
         "initial_points": problem.N if initial_points is None else initial_points,
+        "load_time": load_time,
     }
 
 
 def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, keep_samples=False) -> RunResult:
-    """Solve and check once; with certify = TOL [%], the certified refinement loop (certify.py)."""
+    """Solve and check once; with certify = TOL [%], the certified refinement loop (certify.py).
+    The solver is warmed up first (warm_up: once per process)."""
     settings = dataclasses.asdict(solver.settings)
+    load_time = warm_up(solver, problem)
     if certify is not None:
         n0 = problem.N
         t0 = time.perf_counter()
@@ -110,10 +141,10 @@ def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, k
                 sol.reason = cert.reason + (f"; {sol.reason}" if sol.reason else "")
         elif cert.n_rounds > 1:
             sol.reason = cert.reason
-        row = summary_row(problem, solver, sol, rep, cert, initial_points=n0, verdict_tol=certify)
+        row = summary_row(problem, solver, sol, rep, cert, initial_points=n0, verdict_tol=certify, load_time=load_time)
         return RunResult(sol, problem, rep, settings, row, cert)
     sol = solve_safely(solver, problem)
     rep = None
     if check and sol.ok:
         rep = check_solution(problem, sol, rate=rate, keep_samples=keep_samples)
-    return RunResult(sol, problem, rep, settings, summary_row(problem, solver, sol, rep))
+    return RunResult(sol, problem, rep, settings, summary_row(problem, solver, sol, rep, load_time=load_time))

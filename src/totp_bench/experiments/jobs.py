@@ -12,14 +12,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..caches import Cache
 from ..evaluation.run import run
 from ..problem.scenario import PAPER_POINTS, Scenario, build
 from ..provenance import versions
 from ..solvers import make_solver, solver_class
 
-_PROBLEMS: dict = {}   # per-process cache: scenario -> problem (IK is the expensive part)
-_WARM: set = set()     # solvers already run once in this process
-WARM_UP_POINTS = 12
+PROBLEMS = Cache("problems", "the DiscreteProblem of one scenario (its IK: 0.2 s at N = 527)",
+                 "the process (a sweep's worker); never in a computation time: a problem is given to a solver", 16)
 _LATER_FIELDS = ("scheme", "certify", "rate", "max_rounds")
 
 
@@ -73,11 +73,11 @@ def problem_for(job: Job):
     sc = job.scenario()
     base_key = (sc.robot, sc.path, sc.discretisation, sc.points, sc.unscaled)
     full_key = base_key + (sc.torque, sc.friction, sc.scheme)
-    if full_key not in _PROBLEMS:
-        sibling = next((p for k, p in _PROBLEMS.items() if k[:5] == base_key), None)
-        _PROBLEMS[full_key] = (sibling.variant(sc.torque, sc.friction, sc.scheme) if sibling is not None
-                               else build(sc))
-    return _PROBLEMS[full_key]
+
+    def make():
+        sibling = next((PROBLEMS.peek(k) for k in PROBLEMS.keys() if k[:5] == base_key), None)
+        return sibling.variant(sc.torque, sc.friction, sc.scheme) if sibling is not None else build(sc)
+    return PROBLEMS.get(full_key, make)[0]
 
 
 def failed_row(job: Job, reason: str, elapsed: float = float("nan")) -> dict:
@@ -97,19 +97,6 @@ def _meta(job: Job, settings: dict) -> dict:
             "settings": json.dumps(settings, sort_keys=True, default=str),
             "versions": json.dumps(versions(), sort_keys=True),
             "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-
-
-def warm_up(solver, problem):
-    """Run a solver once on the first few points before its timed run, so that its computation
-    time does not include the one-off loading of compiled (numba) code, as the paper's MATLAB
-    times do not include MATLAB's start-up. Once per solver and process; failures are ignored."""
-    if solver.name in _WARM:
-        return
-    _WARM.add(solver.name)
-    try:
-        solver.solve(problem.head(WARM_UP_POINTS))
-    except Exception:  # noqa: BLE001 - a warm-up only
-        pass
 
 
 def change_points(episode, ret):
@@ -132,7 +119,6 @@ def run_job(job: Job, check: bool = True):
         solver = make_solver(job.solver, job.settings_overrides())
     except Exception as exc:  # bad scenario or settings: a failed row, the sweep goes on
         return failed_row(job, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0), {}
-    warm_up(solver, problem)
     res = run(problem, solver, check=check, rate=job.rate, certify=job.certify, max_rounds=job.max_rounds)
     row = {**res.row, **_meta(job, res.settings)}
     arrays = {"s": res.solution.s, "sd": res.solution.sd}

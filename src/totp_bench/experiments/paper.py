@@ -9,8 +9,8 @@ each grid (the grid optimum), and the continuous solvers once (reachability, top
 casadi), so the learners can be read against the exact optimum, and our own learner iavrl-plus
 beside the faithful IAVRL."""
 
+import importlib.resources
 import tomllib
-from pathlib import Path
 
 from ..problem.scenario import PAPER_POINTS
 from .jobs import Job
@@ -21,8 +21,9 @@ TABLES = ("table1", "table2", "table3", "table4")
 
 
 def published() -> dict:
-    with open(Path(__file__).with_name("paper_tables.toml"), "rb") as fh:
-        return tomllib.load(fh)
+    """The paper's Tables 1-4 (paper_tables.toml, package data)."""
+    text = (importlib.resources.files(__package__) / "paper_tables.toml").read_text(encoding="utf-8")
+    return tomllib.loads(text)
 
 
 def _disc(points):

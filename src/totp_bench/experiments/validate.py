@@ -1,12 +1,12 @@
 """A sweep is checked whole before its first job: every scenario builds, every setting is known to
-the solver it is given to and has a valid value (solvers.base.RANGES, the solvers' choices), and
-every grid fits (solvers.base.grid_size_problem). Bad input is one TotpError (the CLI: one line,
+the solver it is given to and has a valid value (solvers.settings.RANGES, the solvers' choices), and
+every grid fits (solvers.settings.grid_size_problem). Bad input is one TotpError (the CLI: one line,
 exit 2), never a sweep of failed rows. The problems built here stay in jobs' per-process cache,
 so an in-process sweep does not build them twice."""
 
 from ..errors import TotpError
 from ..solvers import make_settings, solver_class
-from ..solvers.base import grid_size_problem
+from ..solvers.settings import grid_size_problem
 from .jobs import problem_for
 
 

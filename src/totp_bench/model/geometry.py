@@ -105,9 +105,6 @@ class PiecewiseCurve:
         inner = np.unique(self._edges[1:-1])
         self.breakpoints = inner[(inner > 0) & (inner < 1)]
 
-    def piece_edges(self):
-        return self._edges.copy()
-
     def _piece(self, s, side="right"):
         i = np.searchsorted(self._edges, s, side=side) - 1
         return np.clip(i, 0, len(self.pieces) - 1)

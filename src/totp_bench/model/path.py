@@ -21,7 +21,6 @@ At a breakpoint (line/arc junction) q'' jumps; every function here returns the o
 the piece AHEAD (s+), the value the constraints of the segment starting there use, except
 `qpp_left`, the value of the piece BEHIND (s-), used by the segment arriving there."""
 
-import tomllib
 from abc import ABC, abstractmethod
 from pathlib import Path as FsPath
 
@@ -29,7 +28,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
+from .. import locations
 from ..errors import PathError
+from ..tomlfile import load_toml
 from .geometry import check_keys, circle_from_table, polyline_from_table, stadium_from_table
 
 IK_TOL = 1e-10        # residual (m and rad) of the IK solution
@@ -273,17 +274,7 @@ LIMIT_SAMPLES = 2001  # s samples at which a joint-space spline is held against 
 
 
 def _path_table(path_file: FsPath) -> dict:
-    try:
-        with open(path_file, "rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise PathError(f"{path_file}: file not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise PathError(f"{path_file}: not valid TOML ({exc})") from None
-    except IsADirectoryError:
-        raise PathError(f"{path_file}: a folder, not a path file") from None
-    except OSError as exc:
-        raise PathError(f"{path_file}: cannot be read ({exc.strerror or exc})") from None
+    doc = load_toml(path_file, PathError)
     table = doc.get("path")
     if not isinstance(table, dict):
         raise PathError(f"{path_file}: missing table [path]")
@@ -358,13 +349,33 @@ def _check_joint_limits(path: JointPath, robot, where: str):
                         f"(q = {q[k, j]:.4f} rad outside [{lo[j]:.4f}, {hi[j]:.4f}])")
 
 
+def find_path_file(path_file) -> FsPath:
+    """A path file: an existing file as given, else a path name (with or without .toml) on the
+    search path (locations.py: TOTP_BENCH_HOME, then the package's data/paths)."""
+    p = FsPath(path_file)
+    try:
+        if p.is_file():
+            return p
+        if p.is_dir():
+            raise PathError(f"{p}: a folder, not a path file")
+    except (OSError, ValueError):
+        pass
+    found = locations.find("paths", str(path_file))
+    if found is not None:
+        return found
+    if p.suffix == ".toml" or len(p.parts) > 1:
+        raise PathError(f"{p}: file not found")
+    raise PathError(f"path {str(path_file)!r} not found: not a file, and not one of the paths in "
+                    f"{locations.describe('paths')} ({', '.join(locations.names('paths')) or 'none'})")
+
+
 def load_path(path_file, robot):
     """Build a JointPath from a path file (TOML, table [path] with a 'type': stadium, polyline or
     joint-waypoints; see docs/adding-a-robot.md). Every problem is a PathError naming the file and
     the field, or the s where the path leaves the workspace or a joint limit."""
     if not str(path_file).strip():
         raise PathError("the path file name is empty: give a path file (or leave --path out for the robot's default)")
-    path_file = FsPath(path_file)
+    path_file = find_path_file(path_file)
     table = _path_table(path_file)
     where = f"{path_file} [path]"
     kind = table.get("type")

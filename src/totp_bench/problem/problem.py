@@ -25,6 +25,7 @@ velocity reversal (a grid point where q'_j = 0 but q''_j != 0, discretize.py) th
 one-sided like q'': the segment leaving the point moves with sgn(q''_j) (in g), the segment
 arriving with -sgn(q''_j from behind) (in g_left, used by the far end under interpolation)."""
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +36,16 @@ from ..model.robot import FRICTION_MODES, QD_DEADBAND, TORQUE_MODES
 from .bounds import accel_bounds_arrays, mvc_arrays, segment_bounds
 
 SCHEMES = ("collocation", "interpolation")
+
+
+def stands_still(s: float) -> str:
+    """The one text for a point where the path does not move."""
+    return f"the path does not move at s = {s:.6f} (q' = 0): no finite speed limit"
+
+
+def violated_at_rest(s: float) -> str:
+    """The one text for a point where the limits are violated even at sd = 0."""
+    return f"the limits are violated even at rest at s = {s:.6f}"
 
 
 @dataclass
@@ -82,11 +93,6 @@ class DiscreteProblem:
         return int(self.q.shape[1])
 
     @property
-    def delta(self) -> np.ndarray:
-        """Segment lengths Delta_k = s_{k+1} - s_k."""
-        return np.diff(self.s)
-
-    @property
     def interpolation(self) -> bool:
         return self.scheme == "interpolation"
 
@@ -114,14 +120,24 @@ class DiscreteProblem:
             r = self.vmax[None, :] / np.abs(self.qp)
         return np.min(r, axis=1)
 
+    def standstill_point(self):
+        """Index of the first point where the path does not move (q' = 0: no finite speed
+        limit, the problem cannot be posed in s), or None."""
+        bad = np.nonzero(~np.isfinite(self.sd_velocity_limit))[0]
+        return int(bad[0]) if bad.size else None
+
     def compute_mvc(self) -> np.ndarray:
         """Maximum velocity curve (largest feasible sd per point); -1 where infeasible at rest.
         Computed anew (solvers call this, so their time includes it); `mvc` caches it."""
-        sdv = self.sd_velocity_limit
-        if not np.all(np.isfinite(sdv)):
-            k = int(np.nonzero(~np.isfinite(sdv))[0][0])
-            raise ProblemError(f"the path does not move at s = {self.s[k]:.6f} (q' = 0): no finite speed limit")
-        return mvc_arrays(sdv, *self.kernel_args[:11])
+        k = self.standstill_point()
+        if k is not None:
+            raise ProblemError(stands_still(self.s[k]))
+        return mvc_arrays(self.sd_velocity_limit, *self.kernel_args[:11])
+
+    def uncached(self) -> "DiscreteProblem":
+        """The same problem without its cached MVC (a shallow copy): what every timed solve gets
+        (evaluation/run.py), so that each solver pays for the MVC it uses."""
+        return dataclasses.replace(self, _mvc=None)
 
     @property
     def mvc(self) -> np.ndarray:
@@ -131,7 +147,6 @@ class DiscreteProblem:
 
     def head(self, points: int) -> "DiscreteProblem":
         """The first `points` points as a problem of their own (warm-up of compiled solvers)."""
-        import dataclasses
         sl = slice(0, int(points))
         arrays = {k: getattr(self, k)[sl] for k in ("s", "q", "qp", "qpp", "m", "c", "f", "g", "c_left", "qpp_left",
                                                      "g_left")}

@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 from ..errors import ProblemError
 from ..model.path import load_path
-from ..model.robot import load_robot
+from ..model.robot_file import load_robot
 from . import discretize
 from .problem import build_problem
 

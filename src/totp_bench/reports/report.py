@@ -2,7 +2,7 @@
 per scenario and grid (each preceded by a one-line title), then known limitations."""
 
 from ..errors import RobotFileError
-from ..model.robot import load_robot
+from ..model.robot_file import load_robot
 from .markdown import header, table
 from .tables import scenario_tables
 

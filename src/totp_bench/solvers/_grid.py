@@ -35,8 +35,10 @@ import numpy as np
 from numba import njit
 
 from ..problem.bounds import accel_bounds_arrays, far_ok
-from .base import Capabilities, Settings, Solution, Solver, failed, settings_problem
-from .ni_like import RANGE_TOL, grid_delta, level_floor, nigm_kernel  # NIGM's rounding, shared
+from ._levels import RANGE_TOL, grid_delta, level_floor
+from .base import Capabilities, Settings, Solution, Solver, failed, unposable
+from .nigm import nigm_kernel   # the prior knowledge of section 5.1 step 3 is NIGM's profile
+from .settings import settings_problem
 
 BYTES_PER_ENTRY = 4    # one float32 per action of a visited state (the tried flag is its bit pattern)
 BYTES_PER_STATE = 24   # the dense per-state record of `store_new` (STATE)
@@ -650,26 +652,26 @@ def learn_kernel(mdp, T, kT, prior, reward_factor, penalty_factor, rule, p_explo
 
 
 # --- the solver face shared by the learners ----------------------------------------------------
-def infeasible_at_rest(name, problem, k):
-    return failed(name, problem, "infeasible", f"the limits are violated even at rest at s = {problem.s[k]:.6f}")
-
-
 @dataclass
 class LearnerSettings(Settings):
     """Settings every grid learner has; the paper's values (section 6.1) as defaults."""
-    levels: int = 2000               # M, sd levels (section 4.12; the paper's grids 500..2000)
-    prior: bool = True               # prior knowledge and terminal set of section 5.1 step 3
+    levels: int = 2000               # M, sd levels (section 4.12; the paper's grids 500, 1000, 1500, 2000)
+    prior: bool = True               # step 3: prior knowledge (NIGM under constant torque) and its terminal set;
+                                     # false = NIGM's braking curve
     max_episodes: int = 500_000      # section 6.1
-    epsilon: float = 0.4             # section 6.1, the "greed factor" of epsilon-greedy
-    epsilon_means: str = "explore"   # "explore": P(random action) = epsilon; "greedy": P(greedy) = epsilon
-    ties: str = "random"             # argmax ties (untried actions, all Q = 0): random | lowest | highest
-    mu: float = 1.25                 # penalty factor of (23)
-    prior_reward: float = 25.0       # section 6.1: prior Q = +prior_reward (sd_k + sd_{k+1})
-    prior_penalty: float = 25.0      # section 6.1: prior Q = -prior_penalty (sd_k + sd_{k+1})
-    exploit_after: str = "success"   # step 8 after each "success"ful exploration, or after "every" episode
-    exploit_learns: bool = False     # whether the epsilon = 0 exploitation also updates Q
-    convergence: str = "unchanged"   # step 9: "unchanged" (return the same) or "no-better" (no new best) for `patience` exploitations
-    patience: int = 1000             # step 9: exploitations in a row the convergence test needs (0 = never converge)
+    epsilon: float = 0.4             # "greed factor" of epsilon-greedy (section 6.1)
+    epsilon_means: str = "explore"   # reading of 0.4: "explore" = P(random action), "greedy" = P(greedy action)
+    ties: str = "random"             # argmax ties among untried (Q = 0) actions: "random" (section 3), "lowest",
+                                     # "highest"
+    mu: float = 1.25                 # penalty factor of (23) (section 6.1)
+    prior_reward: float = 25.0       # prior Q = +25 (sd_k + sd_{k+1}) within constraints (section 6.1)
+    prior_penalty: float = 25.0      # prior Q = -25 (sd_k + sd_{k+1}) out of constraints (section 6.1)
+    exploit_after: str = "success"   # step 8: exploitation after each "success"ful exploration (step 6), or after
+                                     # "every" episode
+    exploit_learns: bool = False     # whether the epsilon = 0 exploitation of step 8 also updates Q
+    convergence: str = "unchanged"   # step 9 "return no longer updated": "unchanged" (the same return) or "no-better"
+                                     # (no new best)
+    patience: int = 1000             # step 9: ... for this many exploitations in a row (0 = never converge)
 
 
 _CHOICES = {"epsilon_means": ("explore", "greedy"), "ties": ("random", "lowest", "highest"),
@@ -699,17 +701,17 @@ class GridLearner(Solver):
         return EXPLORE_NONNEGATIVE
 
     def _check(self, st):
-        return settings_problem(type(self), st)     # the one table of valid values (base.RANGES)
+        return settings_problem(type(self), st)     # the one table of valid values (settings.RANGES)
 
     def solve(self, problem) -> Solution:
         st = self.settings
         bad = self._check(st)
         if bad:
             return failed(self.name, problem, "failed", bad)
-        k_rest = problem.infeasible_at_rest()
-        if k_rest is not None:
-            return infeasible_at_rest(self.name, problem, k_rest)
         t0 = time.perf_counter()
+        bad = unposable(self.name, problem)   # computes the MVC, counted in the build time
+        if bad is not None:
+            return bad
         try:
             mdp = build_mdp(problem, int(st.levels), "prior" if st.prior else "braking")
         except ValueError as exc:

@@ -5,7 +5,7 @@ a_k = u_k (N-1). Minimise sum_k 2 Delta_k / (y_k + y_{k+1}) subject to
     y_{k+1}^2 - y_k^2 = 2 Delta_k a_k          (eq. 17)
     alpha a_seg + beta y_pt^2 + gamma y_pt + delta <= 0   for every row block, every row exactly
     0 <= y_k <= sd_vel_k,  y_0 = y_{N-1} = 0
-with the shared rows of socp.Rows (each motor-curve segment its own smooth row, no min/abs). A row
+with the shared rows of _rows.Rows (each motor-curve segment its own smooth row, no min/abs). A row
 block uses the acceleration of segment seg and the state of point pt: collocation seg = pt = k,
 k = 0..N-2; interpolation adds the far ends, seg = k with pt = k+1 and the rows of point k+1 from
 the piece behind it (socp.py, problem.py). IPOPT: exact Hessian, MUMPS, mu_strategy adaptive,
@@ -17,12 +17,13 @@ Compile once per shape: the rows enter as the NLP parameter vector and the block
 no Python loop over N (an SX graph of the same expressions takes 0.8 s to build at N = 527,
 R = 24; this one 0.1 s, and IPOPT's iterations cost the same).
 
-Start: the `scp` (default) or `socp` solution, or a cold guess y = mvc / 2 ("none"). IPOPT's
+Start: the `scp` (default) or `socp` solution (each with its default settings), or a cold guess
+y = mvc / 2 ("none"). IPOPT's
 return status is kept in extras["ipopt_status"]: "Solve_Succeeded" is a local optimum, which stays
 "optimal" only when its T is within 1e-7 of the certified lower bound (reachability.proven: the
 interior point and Lagrangian certificate of _kkt.py), else "feasible" with the gap;
 "Solved_To_Acceptable_Level" gives "feasible" (never "optimal"). The result is cleaned
-and re-checked against the exact rows (socp.make_feasible); if it violates them beyond `feas_tol`,
+and re-checked against the exact rows (_rows.make_feasible); if it violates them beyond `feas_tol`,
 or IPOPT fails, the warm start is returned instead and extras["fallback"] says why."""
 
 import time
@@ -32,13 +33,15 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ProblemError
-from .base import Capabilities, Settings, Solution, Solver, failed, make_solver, register
+from ..caches import Cache
+from ._rows import Rows, make_feasible, row_blocks
+from .base import Capabilities, Settings, Solution, Solver, failed, register, solver_class, unposable
 from .reachability import proven
-from .socp import Rows, make_feasible, rest_infeasibility, row_blocks
 
 WARM_STARTS = ("scp", "socp", "none")
 IPOPT_STATUS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "feasible"}
-_NLPS: dict = {}
+GRAPHS = Cache("CasADi NLP graphs", "the IPOPT interface of one (N, R, scheme, options)",
+               "the process; filled by casadi, a hit skips building the graph (about 0.1 s at N = 527)", 8)
 # IPOPT from a nearby profile: start close to the central path, not at the default mu = 0.1
 WARM_IPOPT = {"ipopt.mu_init": 1e-5, "ipopt.warm_start_init_point": "yes", "ipopt.bound_push": 1e-8,
               "ipopt.bound_frac": 1e-8}
@@ -64,7 +67,7 @@ def _selection(idx, n: int) -> ca.DM:
 
 def build_nlp(N: int, R: int, options: dict, scheme: str = "collocation"):
     """The IPOPT solver of the NLP for N points, R rows per block and the blocks (seg, pt) of the
-    scheme (socp.row_blocks, M of them); parameters
+    scheme (_rows.row_blocks, M of them); parameters
     p = [vec(alpha); vec(beta); vec(gamma); vec(delta); Delta] (column-major M x R)."""
     K = N - 1
     seg, pt = row_blocks(N, scheme)
@@ -87,20 +90,12 @@ def build_nlp(N: int, R: int, options: dict, scheme: str = "collocation"):
 def nlp_solver(N: int, R: int, options: dict, scheme: str = "collocation"):
     """(the cached IPOPT solver for this shape, scheme and these options, whether it was cached)."""
     key = (N, R, scheme, tuple(sorted(options.items())))
-    if key in _NLPS:
-        return _NLPS[key], True
-    _NLPS[key] = build_nlp(N, R, options, scheme)
-    return _NLPS[key], False
-
-
-def clear_compiled_graphs():
-    """Forget every built NLP (for cold-start timings)."""
-    _NLPS.clear()
+    return GRAPHS.get(key, lambda: build_nlp(N, R, options, scheme))
 
 
 def nlp_data(rows: Rows) -> dict:
     """Parameters, bounds of x = [y; a] and of g = [equalities; rows] for one problem (the rows'
-    blocks must be those of socp.row_blocks for their scheme, as Rows.from_problem makes them)."""
+    blocks must be those of _rows.row_blocks for their scheme, as Rows.from_problem makes them)."""
     M, R = rows.shape
     N = rows.N
     K = N - 1
@@ -118,11 +113,11 @@ def nlp_data(rows: Rows) -> dict:
 
 @dataclass
 class CasadiSettings(Settings):
-    warm_start: str = "scp"          # initial point: "scp", "socp" or "none" (y = mvc / 2)
-    tol: float = 1e-9                # IPOPT tol
-    constr_viol_tol: float = 1e-9    # IPOPT constr_viol_tol (absolute, rows are O(1))
+    warm_start: str = "scp"          # initial point: "scp", "socp" or "none" (sd = mvc / 2)
+    tol: float = 1e-9                # IPOPT tol (methods.md section 6: 1e-8..1e-10)
+    constr_viol_tol: float = 1e-9    # IPOPT constr_viol_tol (absolute; the rows are scaled to O(1))
     max_iter: int = 500              # IPOPT max_iter
-    feas_tol: float = 1e-8           # largest row residual (relative) accepted in the result
+    feas_tol: float = 1e-8           # largest row residual (relative to the row's bound) accepted in the result
 
 
 @register
@@ -146,10 +141,10 @@ class Casadi(Solver):
         if st.warm_start not in WARM_STARTS:
             return failed(self.name, problem, "failed",
                           f"unknown warm_start {st.warm_start!r}; use one of {', '.join(WARM_STARTS)}")
-        bad = rest_infeasibility(problem, self.name)
+        t_start = time.perf_counter()
+        bad = unposable(self.name, problem)
         if bad is not None:
             return bad
-        t_start = time.perf_counter()
         warm = self.warm_start(problem)
         t_warm = time.perf_counter()
         if warm is not None and warm.status == "infeasible":
@@ -177,7 +172,7 @@ class Casadi(Solver):
     def solve_from(self, problem, warm) -> Solution | None:
         """IPOPT from the given profile; None when the result is not a usable, feasible point."""
         t_start = time.perf_counter()
-        if rest_infeasibility(problem, self.name) is not None:
+        if unposable(self.name, problem) is not None:
             return None
         try:
             rows = Rows.from_problem(problem)
@@ -206,9 +201,12 @@ class Casadi(Solver):
                                         build_time=t_built - t_start, solve_time=time.perf_counter() - t_built))
 
     def warm_start(self, problem) -> Solution | None:
+        """The start: scp or socp with THEIR DEFAULT settings (the dataclass, not a user's settings
+        file), so that casadi's result depends on casadi's settings alone; imported only here, so
+        casadi with warm_start = "none" runs without cvxpy."""
         if self.settings.warm_start == "none":
             return None
-        return make_solver(self.settings.warm_start).solve(problem)  # with solvers/<name>.toml
+        return solver_class(self.settings.warm_start)().solve(problem)
 
     @staticmethod
     def cold_start(problem) -> np.ndarray:

@@ -11,8 +11,9 @@ the best any learner with that setting can reach. The default, "none", is the pl
 import time
 from dataclasses import dataclass
 
-from ._grid import LEARNER_CAPABILITIES, build_mdp, grid_dp_kernel, infeasible_at_rest
-from .base import Settings, Solution, Solver, failed, register, settings_problem
+from ._grid import LEARNER_CAPABILITIES, build_mdp, grid_dp_kernel
+from .base import Settings, Solution, Solver, failed, register, unposable
+from .settings import settings_problem
 
 OBJECTIVES = ("return", "time")
 TERMINALS = ("none", "prior", "braking")
@@ -20,9 +21,12 @@ TERMINALS = ("none", "prior", "braking")
 
 @dataclass
 class GridDPSettings(Settings):
-    levels: int = 2000         # M, sd levels of the grid (section 4.12)
-    objective: str = "return"  # "return": max G (24), the learners' objective; "time": min T (13)
-    terminal: str = "none"     # terminal set: "none" (plain grid), "prior" / "braking" (the learners')
+    levels: int = 2000               # M: sd levels i * delta, delta = max_k(velocity-limit sd) / M (section 4.12;
+                                     # paper grids 500..2000)
+    objective: str = "return"        # "return": max G = sum sd_k (eq. 24), what the learners maximise; "time": min T
+                                     # (eq. 13)
+    terminal: str = "none"           # "none": the plain grid optimum; "prior" / "braking": the learners' terminal set
+                                     # (section 5.1 step 3)
 
 
 @register
@@ -35,13 +39,13 @@ class GridDP(Solver):
 
     def solve(self, problem) -> Solution:
         st = self.settings
-        bad = settings_problem(type(self), st)     # the one table of valid values (base.RANGES)
+        bad = settings_problem(type(self), st)     # the one table of valid values (settings.RANGES)
         if bad:
             return failed(self.name, problem, "failed", bad)
-        k_rest = problem.infeasible_at_rest()
-        if k_rest is not None:
-            return infeasible_at_rest(self.name, problem, k_rest)
         t0 = time.perf_counter()
+        bad = unposable(self.name, problem)   # computes the MVC, counted in the build time
+        if bad is not None:
+            return bad
         try:
             mdp = build_mdp(problem, int(st.levels), st.terminal)
         except ValueError as exc:

@@ -17,13 +17,15 @@ from .base import register
 @dataclass
 class IAVRLSettings(LearnerSettings):
     rho: float = 0.8                 # discount factor of (25) (section 6.1)
-    prior_reward: float = 1.0        # section 6.1: prior Q = +(sd_k + sd_{k+1})
-    prior_penalty: float = 1.25      # section 6.1: prior Q = -1.25 (sd_k + sd_{k+1})
+    prior_reward: float = 1.0        # prior Q = +(sd_k + sd_{k+1}) within constraints (section 6.1)
+    prior_penalty: float = 1.25      # prior Q = -1.25 (sd_k + sd_{k+1}) out of constraints (section 6.1)
     violation_step: str = "penalty"  # (25) at k = K: "penalty" Q = R_{K+1}; "double" Q = R_{K+1} + rho^0 R_{K+1}
-    success_update: str = "reward"   # (25) after a success: "reward" Q = R_{k+1}; "final-reward" + rho^(K-k) R_{K+1}
-    explore_among: str = "untried"   # what an exploration step picks: an "untried" action, or any "non-negative" one
+    success_update: str = "reward"   # (25) after a successful episode: "reward" Q = R_{k+1}; "final-reward" adds
+                                     # rho^(K-k) R_{K+1}
+    explore_among: str = "untried"   # section 5.2: an exploration step picks an "untried" action, or any
+                                     # "non-negative" one
     convergence: str = "fixed-point"  # step 9: "fixed-point" (no untried action left on the exploitation path),
-                                      # or "unchanged" / "no-better" over `patience` exploitations
+                                      # "unchanged" or "no-better"
 
 
 @register

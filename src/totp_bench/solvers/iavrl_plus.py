@@ -167,12 +167,15 @@ def plus_learn_kernel(mdp, T, kT, prior, reward_factor, penalty_factor, p_explor
 class IAVRLPlusSettings(LearnerSettings):
     """iavrl's settings (section 6.1 values); `exploit_after` and `exploit_learns` are not used:
     exploitation follows each successful exploration and does not learn."""
-    rho: float = 0.8                 # discount factor of (25) (section 6.1)
-    prior_reward: float = 1.0        # section 6.1: prior Q = +(sd_k + sd_{k+1})
-    prior_penalty: float = 1.25      # section 6.1: prior Q = -1.25 (sd_k + sd_{k+1})
-    explore_pick: str = "highest"    # untried action an exploring step takes: "highest", "random", "lowest"
-    convergence: str = "no-better"   # step 9: "no-better", "unchanged" or "fixed-point"
-    patience: int = 200              # step 9: exploitations in a row the test needs (0 = never converge)
+    rho: float = 0.8                 # discount factor of (25) for the steps before a violation (section 6.1)
+    prior_reward: float = 1.0        # prior Q = +(sd_k + sd_{k+1}) within constraints (section 6.1)
+    prior_penalty: float = 1.25      # prior Q = -1.25 (sd_k + sd_{k+1}) out of constraints (section 6.1)
+    explore_pick: str = "highest"    # the untried action an exploring step takes: "highest" (the fastest), "random",
+                                     # "lowest"
+    convergence: str = "no-better"   # step 9: "no-better" (no new best return), "unchanged" (same return),
+                                     # "fixed-point" (no untried action on the path)
+    patience: int = 200              # with "no-better" / "unchanged": exploitations in a row the test needs (0 =
+                                     # never converge)
 
 
 @register

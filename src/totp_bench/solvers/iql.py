@@ -16,8 +16,8 @@ from .base import register
 
 @dataclass
 class IQLSettings(LearnerSettings):
-    alpha: float = 0.8           # learning coefficient of (15) (section 6.1)
-    gamma: float = 0.8           # discount factor of (15) (section 6.1)
+    alpha: float = 0.8               # learning coefficient of (15) (section 6.1)
+    gamma: float = 0.8               # discount factor of (15) (section 6.1)
 
 
 @register

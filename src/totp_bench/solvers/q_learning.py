@@ -15,9 +15,9 @@ from .base import register
 
 @dataclass
 class QLearningSettings(LearnerSettings):
-    prior: bool = False          # Algorithm 1 initialises every Q value to zero
-    alpha: float = 0.8           # learning coefficient of (15), IQL's value (section 6.1)
-    gamma: float = 0.8           # discount factor of (15), IQL's value (section 6.1)
+    prior: bool = False              # Algorithm 1 starts from Q = 0; true = the prior knowledge of section 5.1 step 3
+    alpha: float = 0.8               # learning coefficient of (15), IQL's value (section 6.1)
+    gamma: float = 0.8               # discount factor of (15), IQL's value (section 6.1)
 
 
 @register

@@ -67,7 +67,7 @@ from ..problem.profile import execution_time
 from ..problem.bounds import accel_bounds_arrays, segment_bounds
 from ._kkt import polish
 from ._phase import BISECT, max_x_reaching
-from .base import Capabilities, Settings, Solution, Solver, failed, register
+from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
 
 ALPHA_TOL = 1e-12    # |alpha| of a row (rows are O(1)) below this: the row does not bound u
 KERNEL_RTOL = 1e-8   # rows and the u-interval kernel are two codings of one limit set: agreement
@@ -548,10 +548,13 @@ GREEDY_FAILURE = ("feasible", "failed")
 
 @dataclass
 class ReachabilitySettings(Settings):
-    tol: float = 1e-10               # relative tolerance of every condition (the rows are scaled to O(1))
-    max_walk: int = 200              # root-walk steps per set end before reporting failure
-    greedy_failure: str = "feasible"  # status when optimality is not proven: "feasible" or "failed"
-    exact: bool = True               # re-optimise by the interior point where the greedy pass is not proven optimal
+    tol: float = 1e-10               # relative tolerance of every set condition (the canonical rows are scaled to
+                                     # O(1))
+    max_walk: int = 200              # root-walk steps per controllable-set end before the solve is reported failed
+    greedy_failure: str = "feasible"  # status when optimality is not proven: "feasible" (verified profile, certified
+                                      # gap in extras) or "failed"
+    exact: bool = True               # where the greedy pass is not proven optimal: re-optimise by the interior point
+                                     # (solvers/_kkt.py) and certify; false = the greedy pass alone (TOPP-RA's answer)
     opt_tol: float = 1e-9            # "optimal" when T / (certified lower bound) - 1 is at most this
 
 
@@ -569,10 +572,10 @@ class Reachability(Solver):
             return failed(self.name, problem, "failed", f"greedy_failure must be one of {GREEDY_FAILURE}, "
                           f"got {self.settings.greedy_failure!r}")
         t0 = time.perf_counter()
+        bad = unposable(self.name, problem, rest=False)
+        if bad is not None:
+            return bad
         ybar = problem.sd_velocity_limit
-        if not np.all(np.isfinite(ybar)):
-            k = int(np.nonzero(~np.isfinite(ybar))[0][0])
-            return failed(self.name, problem, "failed", f"the path does not move at s = {problem.s[k]:.6f} (q' = 0): no finite speed limit")
         if problem.interpolation:
             return self._solve_segments(problem, t0)
         try:

@@ -11,11 +11,11 @@ the near rows of segment k, x*_{k+1} for its far-end rows. It stops at a station
 the exact problem (a local optimum) when the relative improvement falls below `rel_tol`.
 
 Only the tangent coefficients change between iterations: they are the Parameters of the one
-compiled SOCP (the cache of socp.convex_model), so no iteration pays canonicalisation again.
+compiled SOCP (the cache of _convex.convex_model), so no iteration pays canonicalisation again.
 
 Numerics. The rows are scaled by their bounds (O(1)) and x* is floored at
 `tangent_floor * max sd_vel^2`, well above 0. Every iterate is recomputed from b and checked
-against the exact rows (socp.make_feasible); an iterate Clarabel did not report as "Solved"
+against the exact rows (_rows.make_feasible); an iterate Clarabel did not report as "Solved"
 (InsufficientProgress, AlmostSolved, MaxIterations) is kept if it holds the rows and does not
 increase T, otherwise the procedure stops at the previous iterate and says so in extras["stalls"].
 A solved subproblem whose iterate is not better than the previous one (solver noise, about 1e-6
@@ -30,20 +30,21 @@ import numpy as np
 from ..problem.profile import execution_time
 from .base import Capabilities, Settings, Solution, Solver, register
 from .reachability import proven
-from .socp import APPROXIMATIONS, SOCP, SOCPSettings, Rows, clarabel_options, convex_model, make_feasible, tangent_bound
+from ._convex import SOLVED, clarabel_options, convex_model
+from ._rows import Rows, make_feasible, tangent_bound
+from .socp import APPROXIMATIONS, SOCP, SOCPSettings
 
-_SOLVED = "Solved"
 
 
 @dataclass
 class SCPSettings(Settings):
-    max_iter: int = 30                   # SCP iterations after the SOCP start
-    rel_tol: float = 1e-6                # stop when (T_prev - T) / T_prev < rel_tol
-    tangent_floor: float = 1e-6          # x* >= tangent_floor * max_k sd_vel_k^2
-    start_approximation: str = "mvc-tangent"   # the socp start's bound (socp.APPROXIMATIONS)
-    clarabel_tol: float = 1e-8           # Clarabel tol_gap_abs = tol_gap_rel = tol_feas
-    clarabel_max_iter: int = 200         # Clarabel interior-point iterations per subproblem
-    feas_tol: float = 1e-8               # largest row residual (relative) accepted in an iterate
+    max_iter: int = 30               # SCP iterations after the SOCP start
+    rel_tol: float = 1e-6            # converged when (T_prev - T) / T_prev < rel_tol
+    tangent_floor: float = 1e-6      # tangent points x* are at least tangent_floor * max_k sd_vel_k^2 (well above 0)
+    start_approximation: str = "mvc-tangent"  # the socp start's bound of sqrt(x): "mvc-tangent" or "velocity-limit"
+    clarabel_tol: float = 1e-8       # Clarabel tol_gap_abs = tol_gap_rel = tol_feas of every subproblem
+    clarabel_max_iter: int = 200     # Clarabel interior-point iterations per subproblem
+    feas_tol: float = 1e-8           # largest row residual (relative to the row's bound) accepted in an iterate
 
 
 @dataclass
@@ -114,7 +115,7 @@ class SCP(Solver):
             if nxt is None:
                 run.stalls.append(f"iteration {i}: {why}; kept iteration {i - 1}")
                 return
-            if nxt.T > run.current.T and res.status != _SOLVED:
+            if nxt.T > run.current.T and res.status != SOLVED:
                 run.stalls.append(f"iteration {i}: Clarabel {res.status}, T rose to {nxt.T:.9f}; kept iteration {i - 1}")
                 return
             run.converged = nxt.T > run.current.T * (1.0 - st.rel_tol)

@@ -44,8 +44,9 @@ from toppra.constraint import (DiscretizationType, JointVelocityConstraint, Line
 from toppra.interpolator import AbstractGeometricPath
 
 from ..errors import ProblemError
+from ..problem.problem import violated_at_rest
 from ..problem.profile import execution_time
-from .base import Capabilities, Settings, Solution, Solver, failed, register
+from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
 from .reachability import proven
 
 APPROXIMATIONS = ("mvc-tangent", "velocity-bound")
@@ -204,9 +205,12 @@ def run_toppra(problem, a, b, c, xbound, interpolate, solver_wrapper):
 
 @dataclass
 class ToppraSettings(Settings):
-    solver_wrapper: str = "seidel"       # toppra's stage LP solver (its default; 'hotqpoases' if installed)
-    approximation: str = "mvc-tangent"   # first-pass bound of gamma != 0 rows: 'mvc-tangent' or 'velocity-bound'
-    passes: int = 3                      # toppra solves when rows need the approximation (1 = first pass only)
+    solver_wrapper: str = "seidel"   # toppra's stage LP solver: its default 'seidel' ('hotqpoases'/'qpoases' need
+                                     # qpOASES)
+    approximation: str = "mvc-tangent"  # first pass for gamma != 0 rows: 'mvc-tangent' (tangent at MVC^2) or
+                                        # 'velocity-bound' (sqrt(x) <= velocity-limit sd)
+    passes: int = 3                  # toppra solves when the approximation is needed; each later pass re-tangents at
+                                     # the previous profile
 
 
 @register
@@ -224,10 +228,10 @@ class Toppra(Solver):
             return failed(self.name, problem, "failed", f"approximation must be one of {APPROXIMATIONS} and "
                           f"passes >= 1, got {st.approximation!r}, {st.passes}")
         t0 = time.perf_counter()
+        bad = unposable(self.name, problem, rest=False)
+        if bad is not None:
+            return bad
         sdv = problem.sd_velocity_limit
-        if not np.all(np.isfinite(sdv)):
-            k = int(np.nonzero(~np.isfinite(sdv))[0][0])
-            return failed(self.name, problem, "failed", f"the path does not move at s = {problem.s[k]:.6f} (q' = 0): no finite speed limit")
         try:
             rows = problem.rows(include_velocity=False)
             behind = problem.rows(include_velocity=False, side="behind") if problem.interpolation else None
@@ -282,7 +286,7 @@ class Toppra(Solver):
                 return "infeasible", why
             k = problem.infeasible_at_rest()
             if k is not None:
-                return "infeasible", f"{why}; the limits are violated at rest at s = {problem.s[k]:.6f}"
+                return "infeasible", f"{why}; {violated_at_rest(problem.s[k])}"
             return "failed", f"{why} under the conservative approximation (the scenario itself may be feasible)"
         if np.isnan(sd).any():
             return "failed", f"toppra's forward pass failed at s = {problem.s[int(np.nonzero(np.isnan(sd))[0][0])]:.6f}"

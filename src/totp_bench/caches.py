@@ -1,0 +1,61 @@
+"""The toolkit's caches, each an explicit object with a documented lifetime and size bound.
+
+No solver keeps hidden state between solves: what is kept is listed here (`CACHES`), each with
+what it holds, who fills it and how long it lives, so that a timing can say what it includes.
+The rule for computation times (evaluation/run.py): every timed solve starts from a problem
+without its cached MVC, so every solver pays for the shared precomputation it uses; compiled
+code (numba kernels, a compiled SOCP, a CasADi graph) is loaded by one warm-up solve per solver
+and process, as the paper's MATLAB times exclude MATLAB's start-up, and `clear_all()` forgets
+every cache for cold-start measurements (benchmarks/bench_convex_nlp.py)."""
+
+from collections import OrderedDict
+
+CACHES: dict = {}
+
+
+class Cache:
+    """A bounded least-recently-used map from a key to a built object."""
+
+    def __init__(self, name: str, holds: str, lifetime: str, maxsize: int):
+        self.name, self.holds, self.lifetime, self.maxsize = name, holds, lifetime, maxsize
+        self._items: OrderedDict = OrderedDict()
+        self.hits = self.misses = 0
+        CACHES[name] = self
+
+    def get(self, key, build):
+        """(the object for key, whether it was cached); `build()` makes it on a miss."""
+        if key in self._items:
+            self._items.move_to_end(key)
+            self.hits += 1
+            return self._items[key], True
+        self.misses += 1
+        value = build()
+        self._items[key] = value
+        while len(self._items) > self.maxsize:
+            self._items.popitem(last=False)
+        return value, False
+
+    def peek(self, key):
+        """The object for key (it must be there), not counted as a use."""
+        return self._items[key]
+
+    def keys(self):
+        return list(self._items)
+
+    def __contains__(self, key):
+        return key in self._items
+
+    def __len__(self):
+        return len(self._items)
+
+    def clear(self):
+        self._items.clear()
+
+    def describe(self) -> str:
+        return f"{self.name}: {self.holds}; {self.lifetime}; at most {self.maxsize} entries"
+
+
+def clear_all():
+    """Forget every cache (cold-start timings)."""
+    for cache in CACHES.values():
+        cache.clear()

@@ -1,0 +1,102 @@
+"""Verscheure's SOCP of one set of rows (solvers/socp.py explains the program), compiled once in
+cvxpy and solved by Clarabel; the compiled programs are kept in a cache (caches.py) keyed by the
+rows' fingerprint, so repeated solves and every SCP iteration only update the tangent Parameters."""
+
+import warnings
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+
+from ..caches import Cache
+from ._rows import Rows
+
+SOLVED = "Solved"
+INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
+COMPILED = Cache("compiled SOCPs", "the cvxpy program of one set of rows (socp, scp)",
+                 "the process; filled by socp and scp, a hit skips the canonicalisation (about 0.1 s at N = 527)", 8)
+
+
+def _per_point(C: np.ndarray) -> sp.csr_matrix:
+    """(M, R) coefficients as a sparse (M R, M) matrix: row i R + j holds C[i, j] at column i."""
+    M, R = C.shape
+    return sp.csr_matrix((C.ravel(), (np.arange(M * R), np.repeat(np.arange(M), R))), shape=(M * R, M))
+
+
+def _select(idx: np.ndarray, n: int) -> sp.csr_matrix:
+    """The (len(idx), n) selection matrix: row i picks entry idx[i]."""
+    m = len(idx)
+    return sp.csr_matrix((np.ones(m), (np.arange(m), np.asarray(idx))), shape=(m, n))
+
+
+@dataclass
+class ConvexResult:
+    b: np.ndarray | None     # None when Clarabel returned no primal point
+    status: str              # Clarabel's raw status
+    iterations: int
+
+
+class ConvexModel:
+    """The SOCP of one problem (module docstring), compiled once; the Parameters t0, t1 (one
+    entry per row block, M) hold the upper bound sqrt(b_pt) <= t0_i + t1_i b_pt used in the
+    gamma > 0 entries of block i (pt = rows.pt[i]). The rows are the constant sparse maps
+    lhs = A_b b + G_c c + G_t (t1 * b[pt] + t0) + delta, with u = D b and the selections by seg
+    and pt folded into A_b and G_c."""
+
+    def __init__(self, rows: Rows):
+        N = rows.N
+        K = N - 1
+        M, _ = rows.shape
+        ds2 = 2.0 * np.diff(rows.s)
+        self.b = cp.Variable(N)
+        c = cp.Variable(N)
+        self.t0 = cp.Parameter(M, nonneg=True)
+        self.t1 = cp.Parameter(M, nonneg=True)
+        b = self.b
+        D = sp.csr_matrix((np.concatenate([-1.0 / ds2, 1.0 / ds2]),
+                           (np.tile(np.arange(K), 2), np.concatenate([np.arange(K), np.arange(1, N)]))), shape=(K, N))
+        S_pt = _select(rows.pt, N)
+        mask = rows.approximated
+        # at a fixed point (b = 0) the gamma term is exactly 0: dropped, not gamma c with c <= sqrt(b),
+        # whose cone tolerance (c up to ~1e-4 at b = 0) would relax the rest rows there
+        g_exact = np.where(mask | rows.fixed[:, None], 0.0, np.minimum(rows.gamma, 0.0))
+        g_bound = np.where(mask, rows.gamma, 0.0)
+        A_b = (_per_point(rows.alpha) @ (_select(rows.seg, K) @ D) + _per_point(rows.beta) @ S_pt).tocsr()
+        G_c = (_per_point(g_exact) @ S_pt).tocsr()
+        lhs = (A_b @ b + G_c @ c + _per_point(g_bound) @ (cp.multiply(self.t1, S_pt @ b) + self.t0)
+               + rows.delta.ravel())
+        constraints = [b[0] == 0, b[-1] == 0, b <= rows.sd_max**2, c >= 0, cp.sqrt(b) >= c, lhs <= 0]
+        self.problem = cp.Problem(cp.Minimize(ds2 @ cp.inv_pos(c[:-1] + c[1:])), constraints)
+        self.t0.value = np.zeros(M)
+        self.t1.value = np.zeros(M)
+        self.problem.get_problem_data(cp.CLARABEL, solver_opts={"accept_unknown": True})
+
+    def solve(self, t0, t1, clarabel_opts: dict) -> ConvexResult:
+        """Set the bound's coefficients, apply them to the compiled data (no canonicalisation)
+        and call Clarabel; Clarabel's point is returned whatever its status."""
+        self.t0.value, self.t1.value = t0, t1
+        opts = {"accept_unknown": True, **clarabel_opts}
+        data, chain, inverse = self.problem.get_problem_data(cp.CLARABEL, solver_opts=opts)
+        raw = chain.solve_via_data(self.problem, data, False, False, opts)
+        status = str(raw.status)
+        b = None
+        if raw.x is not None and len(raw.x) and np.all(np.isfinite(raw.x)):
+            try:
+                with warnings.catch_warnings():  # "may be inaccurate": the raw status is reported instead
+                    warnings.simplefilter("ignore", UserWarning)
+                    self.problem.unpack_results(raw, chain, inverse)
+                b = None if self.b.value is None else np.array(self.b.value, float)
+            except cp.error.SolverError:
+                b = None
+        return ConvexResult(b, status, int(raw.iterations))
+
+
+def convex_model(rows: Rows):
+    """(the compiled ConvexModel of these rows, whether it came from the cache)."""
+    return COMPILED.get(rows.fingerprint(), lambda: ConvexModel(rows))
+
+
+def clarabel_options(settings) -> dict:
+    tol = float(settings.clarabel_tol)
+    return {"tol_gap_abs": tol, "tol_gap_rel": tol, "tol_feas": tol, "max_iter": int(settings.clarabel_max_iter)}
