@@ -103,3 +103,23 @@ def test_a_broken_backend_disables_only_its_solver(monkeypatch, capsys, small_pr
     assert main(["run", "--solver", "casadi", *SMALL]) == 2
     assert "not available here" in capsys.readouterr().err
     assert solver_class("scp")().solve(small_problem).ok
+
+
+def test_every_timed_solve_pays_for_its_own_mvc(small_problem):
+    """A problem whose MVC another solver computed reaches the next timed solve without it, and
+    the warm-up runs once per solver and process (its time is the load_time column)."""
+    from totp_bench.evaluation.run import run, solve_safely
+
+    class Spy:
+        name, warm_startable, seen = "spy", False, []
+
+        def solve(self, problem):
+            self.seen.append(problem._mvc)
+            return solver_class("ni-like")().solve(problem)
+
+    small_problem.mvc    # filled, as a figure or an earlier solver would
+    assert small_problem._mvc is not None
+    assert solve_safely(Spy(), small_problem).ok and Spy.seen == [None]
+    ni = solver_class("reachability")()
+    first, second = run(small_problem, ni, check=False), run(small_problem, ni, check=False)
+    assert first.row["load_time"] >= 0 and second.row["load_time"] == 0.0

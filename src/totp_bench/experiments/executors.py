@@ -18,7 +18,6 @@ killed is killed too (Reaper: no orphan left computing) or ends quietly if it ge
 
 import base64
 import multiprocessing as mp
-import os
 import pickle
 import selectors
 import subprocess

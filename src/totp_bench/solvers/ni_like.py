@@ -18,7 +18,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ._phase import backward_envelope, forward_under
 from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable

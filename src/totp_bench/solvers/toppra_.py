@@ -231,7 +231,6 @@ class Toppra(Solver):
         bad = unposable(self.name, problem, rest=False)
         if bad is not None:
             return bad
-        sdv = problem.sd_velocity_limit
         try:
             rows = problem.rows(include_velocity=False)
             behind = problem.rows(include_velocity=False, side="behind") if problem.interpolation else None
