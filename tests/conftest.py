@@ -41,7 +41,8 @@ def problems(robot, stadium, reference_problem):
 
 @pytest.fixture(scope="session")
 def convex(reference_problem):
-    """The convex scenario of issue 3: constant torque, Coulomb friction only, the same points."""
+    """The convex scenario of issue 3: constant torque, Coulomb friction only, the same points
+    (built once per session: test_convex_solvers, test_toppra and others use it)."""
     return reference_problem.variant(torque="constant", friction="coulomb")
 
 
@@ -63,6 +64,35 @@ def scaled_limits(problem, factor):
 def small_problem(robot, stadium):
     """A small reference problem for per-solver checks: 60 uniform points, speed-dependent, full."""
     return build(Scenario(discretisation="uniform", points=60), robot=robot, path=stadium)
+
+
+# measured: iavrl, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, paper
+# settings (prior on): its return as % of grid-dp's (test_learners pins it, test_iavrl_plus beats it)
+IAVRL_PCT_SEED0 = 89.007
+GRID_U_TOL = 1e-9
+
+
+def grid_violations(problem, sd, M):
+    """Independent grid feasibility test (accel_bounds directly, not _grid.action_range): the
+    profile sits on the levels i * delta (i <= M), starts and ends at rest, moves in between,
+    every state (k, sd_k), k < N-1, has a non-empty u-interval and the segment's u_k lies in it.
+    Used by test_grid_dp, test_learners and test_iavrl_plus."""
+    from totp_bench.solvers._levels import grid_delta
+    delta = grid_delta(problem, M)
+    lv = np.asarray(sd) / delta
+    bad = []
+    if not np.allclose(lv, np.round(lv), atol=1e-6) or lv.max() > M + 1e-6:
+        bad.append("off the grid")
+    if sd[0] != 0 or sd[-1] != 0 or np.any(np.round(lv[1:-1]) < 1):
+        bad.append("not (0, 0) -> moving -> (1, 0)")
+    for k in range(problem.N - 1):
+        lo, hi = problem.accel_bounds(k, sd[k])
+        u = (sd[k + 1] ** 2 - sd[k] ** 2) / (2.0 * (problem.s[k + 1] - problem.s[k]))
+        if not lo <= hi:
+            bad.append(f"state {k} violates")
+        elif not lo - GRID_U_TOL * (1 + abs(lo)) <= u <= hi + GRID_U_TOL * (1 + abs(hi)):
+            bad.append(f"step {k} leaves the action range")
+    return bad
 
 
 def both_end_residuals(problem, sd, include_velocity=True):

@@ -3,9 +3,11 @@
 Each solver, on a small reference problem (60 uniform points, speed-dependent torque, full
 friction): returns a usable status, holds the limits at the grid points by the independent
 checker, is not faster than the exact continuous optimum of the same points, is deterministic,
-has a settings file, and reports an infeasible problem as status 'infeasible' naming the s.
+has one source of settings, and reports an infeasible problem as status 'infeasible' naming the s.
 (On this coarse grid the greedy methods, NI-like and reachability, are up to 0.4 % slower than
 the optimum: the greedy-optimality condition fails; finer grids close the gap.)"""
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -13,9 +15,10 @@ import pytest
 from totp_bench.evaluation import check_profile
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.evaluation.run import solve_safely
-from totp_bench.locations import project_root, solvers_dir
 from totp_bench.problem.scenario import Scenario, build
-from totp_bench.solvers import REGISTRY, make_settings, make_solver
+from totp_bench.locations import package_data
+from totp_bench.solvers import REGISTRY, make_settings, make_solver, solver_name
+from totp_bench.solvers.settings import template
 from conftest import both_end_residuals, scaled_limits
 
 GRID_LEVELS = 100
@@ -42,10 +45,7 @@ def exact_T(small_problem):
 @pytest.mark.parametrize("name", sorted(REGISTRY))
 def test_solver_on_the_small_reference_problem(name, small_problem, exact_T):
     sol = solve_safely(quick_solver(name), small_problem)
-    if REGISTRY[name].capabilities.grid and sol.status == "failed":
-        assert "episode" in sol.reason  # a learner may end without success, with that reason
-        return
-    assert sol.ok, sol.reason
+    assert sol.ok, sol.reason   # the learners too: each succeeds here within its quick budget (seed 0)
     assert sol.s.shape == sol.sd.shape == (small_problem.N,)
     assert sol.sd[0] == 0 and sol.sd[-1] == 0 and np.all(sol.sd[1:-1] > 0)
     rep = check_profile(small_problem.robot, small_problem.path, sol.s, sol.sd, small_problem.torque,
@@ -90,11 +90,20 @@ def test_solver_is_deterministic(name, small_problem):
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))
-def test_solver_has_a_settings_file(name):
-    assert (solvers_dir() / f"{name}.toml").is_file()
-    make_settings(name)  # loads and validates
+def test_settings_have_one_source(name, tmp_path):
+    """The dataclass is the only source of the defaults: the settings file `totp-bench settings`
+    writes from it reads back to the same settings, every setting carries its comment, and no
+    settings file ships with the package that could drift from it."""
+    text = template(name)
+    f = tmp_path / f"{name}.toml"
+    f.write_text(text)
+    assert make_settings(name, settings_file_path=f) == REGISTRY[name].Settings() == make_settings(name)
+    lines = [ln for ln in text.splitlines() if ln and not ln.startswith(("#", "["))]
+    assert len(lines) == len(dataclasses.fields(REGISTRY[name].Settings))
+    assert all(len(ln.split("#", 1)[1].strip()) >= 10 for ln in lines), "a setting without its comment"
+    assert not (package_data() / "solvers").exists()
     cls = REGISTRY[name]
-    assert cls.summary and cls.name == name
+    assert cls.summary and cls.name == name and solver_name(cls.__module__.rsplit(".", 1)[1]) == name
 
 
 # --- honest statuses: "optimal" only when proven ---------------------------------------------
@@ -102,7 +111,7 @@ def test_solver_has_a_settings_file(name):
 def puma_corners():
     """PUMA 560, 0.05 m blends, 60 uniform points: the greedy passes (ni-like, toppra,
     reachability's first pass) are 4-5 % above the optimum here."""
-    return build(Scenario(robot="puma560", path=str(project_root() / "paths" / "puma560_tight_blends.toml"),
+    return build(Scenario(robot="puma560", path="puma560_tight_blends",
                           discretisation="uniform", points=60))
 
 

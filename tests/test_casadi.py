@@ -9,7 +9,7 @@ from conftest import ONE_JOINT, scaled_limits
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
-from totp_bench.solvers.casadi_ import solution_status
+from totp_bench.solvers.casadi_ import GRAPHS, solution_status
 
 
 def T(sol):
@@ -64,9 +64,18 @@ def test_failed_ipopt_falls_back_to_the_warm_start(one_joint_speed):
 
 
 def test_graph_is_built_once_per_shape(one_joint_speed):
-    make_solver("casadi").solve(one_joint_speed)
+    """The second solve of the same shape reuses the graph the first one built: one cache entry,
+    one miss then one hit, and the same profile (no wall-clock limit: a slow machine is no bug)."""
+    GRAPHS.clear()
+    misses, hits = GRAPHS.misses, GRAPHS.hits
+    first = make_solver("casadi").solve(one_joint_speed)
     again = make_solver("casadi").solve(one_joint_speed)
-    assert again.extras["compiled_from_cache"] and again.extras["graph_time"] < 0.05
+    assert not first.extras["compiled_from_cache"] and again.extras["compiled_from_cache"]
+    assert (GRAPHS.misses - misses, GRAPHS.hits - hits) == (1, 1)
+    assert len(GRAPHS) == 1
+    N, _, scheme, _ = GRAPHS.keys()[0]
+    assert (N, scheme) == (one_joint_speed.N, "collocation")
+    np.testing.assert_array_equal(again.sd, first.sd)
 
 
 @pytest.mark.parametrize("warm_start", ("scp", "none"))

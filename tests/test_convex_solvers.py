@@ -32,8 +32,9 @@ def rel(a, b):
 
 
 @pytest.fixture(scope="module")
-def scenario_problems(reference_problem):
-    return {"convex": reference_problem.variant(torque="constant", friction="coulomb"), "full": reference_problem}
+def scenario_problems(convex, reference_problem):
+    """The convex scenario (conftest's session fixture, built once) and the full reference one."""
+    return {"convex": convex, "full": reference_problem}
 
 
 @pytest.fixture(scope="module")

@@ -2,6 +2,9 @@
 failures become failed rows; resume skips done rows; an interrupted sweep leaves whole files;
 the same sweep through a local Dask cluster on loopback."""
 
+import itertools
+import json
+
 import pandas as pd
 import pytest
 
@@ -87,15 +90,74 @@ def test_local_pool_runs_isolated_jobs(tmp_path):
     assert len(store.frame) == 3 and store.frame.status.eq("feasible").all()
 
 
+def _md_table(report, heading):
+    """The markdown table right below `heading` as a list of {column: cell} (cells as printed)."""
+    lines = report.split(heading + "\n", 1)[1].lstrip("\n").splitlines()
+    lines = itertools.takewhile(lambda ln: ln.startswith("|"), lines)
+    rows = [[c.strip() for c in ln.strip()[1:-1].split("|")] for ln in lines]
+    return [dict(zip(rows[0], r)) for r in rows[2:]]
+
+
 def test_reproduce_table1_small(tmp_path):
+    """reproduce table1 on 40 x 60 with 2 repeats: the paper's jobs (ni-like, nigm, iql and iavrl
+    without prior, seeds 0 and 1) and our extra rows (grid-dp, iavrl-plus, the continuous solvers),
+    every one a success; Table 1 and 2 carry the published numbers and our NI-like run (60 is no
+    paper grid, so no other row of ours is there); the scenario table has every variant with its
+    status, run count and the numbers of results.csv."""
+    from totp_bench.experiments.paper import GRIDS, published
+    from totp_bench.reports.markdown import fmt
     out = tmp_path / "rep"
     assert main(["reproduce", "table1", "--repeat", "2", "--points", "40", "--levels", "60", "--quiet",
                  "--out", str(out)]) == 0
-    report = (out / "report.md").read_text()
-    assert "## Table 1" in report and "## Table 2" in report
-    assert "| 527 x 500 |" not in report or "60" in report
     df = pd.read_csv(out / "results.csv")
-    assert {"ni-like", "nigm"} <= set(df.solver)
+    learners, grid_once, continuous = ("iql", "iavrl", "iavrl-plus"), ("nigm", "grid-dp"), \
+        ("ni-like", "reachability", "toppra", "socp", "scp", "casadi")
+    assert sorted(df.solver) == sorted([*learners, *learners, *grid_once, *continuous])
+    assert df.status.isin(["optimal", "feasible"]).all(), df[["solver", "status", "reason"]]
+    assert (df.tag == "table1").all() and (df.torque == "constant").all() and (df.friction == "full").all()
+    assert (df.points == 40).all() and (df.discretisation == "uniform").all()
+    on_grid = df.solver.isin(learners + grid_once)
+    assert (df.grid_m[on_grid] == 60).all() and df.grid_m[~on_grid].isna().all()
+    for name in learners:
+        runs = df[df.solver == name]
+        assert sorted(runs.seed.astype(int)) == [0, 1]
+        assert all(json.loads(json.loads(j)["overrides"]) == {"prior": False} for j in runs.job)
+    T = df.groupby("solver").execution_time.mean()
+    G = df.groupby("solver")["return"].mean()
+    assert T["scp"] == pytest.approx(T["reachability"], rel=1e-4) and T["casadi"] == pytest.approx(T["scp"], rel=1e-4)
+    assert all(G["grid-dp"] >= df["return"][df.solver == n].max() - 1e-9 for n in learners + ("nigm",))
+
+    report = (out / "report.md").read_text()
+    pub = {b["levels"]: {p["solver"]: p for p in b["rows"]} for b in published()["table1"]}
+    t1 = _md_table(report, "## Table 1: conservative (constant) torque limits, no prior knowledge")
+    assert [(r["grid"], r["algorithm"]) for r in t1] == [(f"527 x {M}", a) for M in GRIDS
+                                                         for a in ("ni-like", "nigm", "iql", "iavrl")]
+    for r in t1:
+        paper = pub[int(r["grid"].split(" x ")[1])][r["algorithm"]]
+        assert (r["return paper"], r["exec. time [s] paper"]) == (fmt(paper["return"]), fmt(paper["execution_time"]))
+    for r in (r for r in t1 if r["algorithm"] == "ni-like"):
+        assert r["runs ok"] == "1/1"
+        assert (r["return ours"], r["exec. time [s] ours"]) == (fmt(G["ni-like"]), fmt(T["ni-like"]))
+    t2 = _md_table(report, "## Table 2: IQL and IAVRL as % of NI-like and NIGM (conservative limits)")
+    assert [(r["grid"], r["algorithm"]) for r in t2] == [(f"527 x {M}", a) for M in GRIDS for a in ("iql", "iavrl")]
+    for r in t2:
+        paper = pub[int(r["grid"].split(" x ")[1])]
+        want = 100 * paper[r["algorithm"]]["return"] / paper["nigm"]["return"]
+        assert r["return % of NIGM paper"] == fmt(want)
+
+    path = df.path.iloc[0]
+    runs = _md_table(report, f"### gsk_rb03a1, {path}, torque constant, friction full, uniform 40 x 60 grid, "
+                             "collocation")
+    by = {r["solver"]: r for r in runs}
+    assert {k: r["status"] for k, r in by.items()} == {
+        "casadi": "optimal", "ni-like": "feasible", "reachability": "optimal", "scp": "optimal", "socp": "feasible",
+        "toppra": "feasible", "grid-dp": "optimal", "nigm": "feasible", "iql (prior=false)": "feasible (2/2 ok)",
+        "iavrl (prior=false)": "feasible (2/2 ok)", "iavrl-plus (prior=false)": "feasible (2/2 ok)"}
+    for label, r in by.items():
+        name = label.split(" (")[0]
+        assert (r["execution time [s]"], r["return"]) == (fmt(T[name]), fmt(G[name])), label
+        assert float(r["at grid pts %"]) < 1e-4, label
+    assert by["reachability"]["% of best exact T"] == "100.00" and by["grid-dp"]["% of grid-dp return"] == "100.00"
 
 
 def test_check_and_plot_commands(tmp_path, capsys):
@@ -135,12 +197,23 @@ def test_sweep_through_a_local_dask_cluster(tmp_path):
 
 
 def test_warm_up_runs_every_solver_on_the_head_of_the_problem(small_problem):
-    """The timed runs exclude numba loading only if the warm-up solve itself works."""
+    """The timed runs exclude numba loading only if the warm-up solve itself works: on the first
+    12 points every grid solver succeeds with a 12-point grid profile, none above grid-dp's."""
+    import numpy as np
     from totp_bench.solvers import make_solver
+    from conftest import grid_violations
     head = small_problem.head(12)
     assert head.N == 12 and head.disc.s.size == 12 and head.variant(torque="constant").N == 12
-    for name in ("iavrl", "iql", "grid-dp", "nigm"):
-        make_solver(name, {"levels": 50}).solve(head)   # raises on a mismatch of the prior's length
+    np.testing.assert_array_equal(head.s, small_problem.s[:12])
+    np.testing.assert_array_equal(head.m, small_problem.m[:12])
+    sols = {name: make_solver(name, {"levels": 50}).solve(head) for name in ("grid-dp", "iavrl", "iql", "nigm")}
+    assert {n: s.status for n, s in sols.items()} == {"grid-dp": "optimal", "iavrl": "feasible", "iql": "feasible",
+                                                     "nigm": "feasible"}, {n: s.reason for n, s in sols.items()}
+    best = sols["grid-dp"].sd.sum()
+    for name, sol in sols.items():
+        assert sol.sd.shape == (12,) and sol.extras["levels"] == 50, name
+        assert grid_violations(head, sol.sd, 50) == [], name
+        assert sol.sd.sum() <= best + 1e-9, name
 
 
 def test_failed_rows_render_in_the_report(tmp_path):

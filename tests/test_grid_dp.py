@@ -1,5 +1,6 @@
 """grid-dp, the exact optimum of the learners' grid MDP (methods.md section 7), and the grid
-feasibility test every grid trajectory must pass (used by test_learners.py too).
+feasibility test every grid trajectory must pass (conftest.grid_violations, used by the learners'
+tests too).
 
 The continuous optimum of the same points bounds the grid from below: on the one-joint robot
 NI-like is certified optimal by `reachability` (status "optimal"), so its T is the bound. On the
@@ -8,7 +9,6 @@ the greedy profile and certifies the optimum with a Lagrangian lower bound; NI-l
 the optimum there, grid-dp beats it from M = 400 on, and the test uses the certified bound."""
 
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,31 +17,7 @@ from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
 from totp_bench.solvers._grid import action_range, build_mdp
-from totp_bench.solvers.ni_like import grid_delta
-
-ONE_JOINT = Path(__file__).parent / "data" / "one_joint"
-U_TOL = 1e-9
-
-
-def grid_violations(problem, sd, M):
-    """Independent grid feasibility test (accel_bounds directly, not _grid.action_range): the
-    profile sits on the levels i * delta (i <= M), starts and ends at rest, moves in between,
-    every state (k, sd_k), k < N-1, has a non-empty u-interval and the segment's u_k lies in it."""
-    delta = grid_delta(problem, M)
-    lv = np.asarray(sd) / delta
-    bad = []
-    if not np.allclose(lv, np.round(lv), atol=1e-6) or lv.max() > M + 1e-6:
-        bad.append("off the grid")
-    if sd[0] != 0 or sd[-1] != 0 or np.any(np.round(lv[1:-1]) < 1):
-        bad.append("not (0, 0) -> moving -> (1, 0)")
-    for k in range(problem.N - 1):
-        lo, hi = problem.accel_bounds(k, sd[k])
-        u = (sd[k + 1] ** 2 - sd[k] ** 2) / (2.0 * (problem.s[k + 1] - problem.s[k]))
-        if not lo <= hi:
-            bad.append(f"state {k} violates")
-        elif not lo - U_TOL * (1 + abs(lo)) <= u <= hi + U_TOL * (1 + abs(hi)):
-            bad.append(f"step {k} leaves the action range")
-    return bad
+from conftest import ONE_JOINT, grid_violations
 
 
 def solve(problem, **settings):

@@ -4,6 +4,7 @@ above the faithful iavrl's, its trajectories pass the independent grid feasibili
 beat grid-dp, the same seed gives the same run in another process, and bad settings are refused."""
 
 import dataclasses
+import re
 import subprocess
 import sys
 
@@ -12,8 +13,7 @@ import pytest
 
 from totp_bench.errors import SettingsError
 from totp_bench.solvers import make_solver, solver_class
-from test_grid_dp import grid_violations
-from test_learners import IAVRL_PCT_SEED0
+from conftest import IAVRL_PCT_SEED0, grid_violations
 
 M = 100
 BUDGET = 50_000
@@ -91,12 +91,18 @@ def test_different_seeds_differ(small_problem, runs):
     assert not np.array_equal(learn(small_problem, seed=1).sd, runs[True].sd)
 
 
-def test_rejects_bad_settings(small_problem):
-    for bad in ({"explore_pick": "middle"}, {"ties": "middle"}, {"epsilon": 1.5}, {"levels": 1},
-                {"convergence": "sometimes"}, {"patience": -1}):
-        key = next(iter(bad))
-        with pytest.raises(SettingsError, match=f"setting {key} = "):
-            make_solver("iavrl-plus", bad)
-        cls = solver_class("iavrl-plus")
-        sol = cls(dataclasses.replace(cls.Settings(), **bad)).solve(small_problem)
-        assert sol.status == "failed" and f"setting {key} = " in sol.reason, sol.reason
+@pytest.mark.parametrize("key, value, rule", [
+    ("explore_pick", "middle", "use one of "), ("ties", "middle", "use one of "),
+    ("epsilon", 1.5, "must lie in [0, 1]"), ("levels", 1, "must lie in [2, "),
+    ("convergence", "sometimes", "use one of "), ("patience", -1, "must lie in [0, ")])
+def test_rejects_bad_settings(small_problem, key, value, rule):
+    """Refused by make_solver (--set, settings files) and by the solve (settings built in Python),
+    both naming the setting, its bad value and the rule it breaks."""
+    said = f"setting {key} = {value!r}: {rule}"
+    with pytest.raises(SettingsError, match=re.escape(said)):
+        make_solver("iavrl-plus", {key: value})
+    cls = solver_class("iavrl-plus")
+    sol = cls(dataclasses.replace(cls.Settings(), **{key: value})).solve(small_problem)
+    assert sol.status == "failed", (sol.status, sol.reason)
+    assert sol.reason.startswith(said), sol.reason
+    assert np.all(np.isnan(sol.sd))

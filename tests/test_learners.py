@@ -5,6 +5,7 @@ followable, the per-state summaries of the Q store stay exact, and the Q store o
 is bounded well below 2 GB."""
 
 import dataclasses
+import re
 import subprocess
 import sys
 
@@ -12,17 +13,15 @@ import numpy as np
 import pytest
 from numba import njit
 
-from totp_bench.problem.scenario import Scenario, build
 from totp_bench.errors import SettingsError
 from totp_bench.solvers import make_solver, solver_class
 from totp_bench.solvers._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, action_range, build_mdp, hits_terminal,
                                       is_tried, set_q, store_new, visit)
-from test_grid_dp import grid_violations
+from conftest import IAVRL_PCT_SEED0, grid_violations
 
 M = 100
 LEARNERS = ("q-learning", "iql", "iavrl")
 BUDGET = {"q-learning": 3000, "iql": 3000, "iavrl": 500_000}
-IAVRL_PCT_SEED0 = 89.007      # measured: iavrl, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, paper settings
 PCT_TOL = 0.05
 
 
@@ -53,12 +52,12 @@ def test_iavrl_converges_to_its_pinned_share_of_the_grid_optimum(runs, grid_opti
 @pytest.mark.parametrize("name", LEARNERS)
 @pytest.mark.parametrize("prior", [True, False])
 def test_learner_trajectory_is_grid_feasible_and_not_above_grid_dp(name, prior, runs, small_problem, grid_optimum):
+    """Every learner succeeds on this case within its budget (measured, seed 0: first success at
+    episode 7 with the prior, 1 without, for all three) and its profile is a grid profile."""
     sol = runs[name, prior]
-    if sol.status == "failed":
-        assert sol.reason == f"no successful episode in {BUDGET[name]} episodes"
-        assert sol.extras["first_success_episode"] is None
-        return
-    assert sol.status == "feasible"
+    ex = sol.extras
+    assert sol.status == "feasible", sol.reason
+    assert 1 <= ex["first_success_episode"] <= ex["episodes"] <= BUDGET[name]
     assert grid_violations(small_problem, sol.sd, M) == []
     assert sol.sd.sum() <= grid_optimum + 1e-9
 
@@ -180,21 +179,33 @@ READINGS = [("iavrl", {"convergence": "unchanged"}), ("iavrl", {"convergence": "
 
 @pytest.mark.parametrize("name, reading", READINGS)
 def test_every_reading_runs_and_stays_on_the_grid(name, reading, small_problem, grid_optimum):
+    """Every reading succeeds here within 3000 episodes (measured, seed 0) and stays on the grid;
+    only iql's no-better test with patience 50 converges that soon (measured: episode 1171)."""
     sol = make_solver(name, {"levels": M, "max_episodes": 3000, **reading}).solve(small_problem)
     ex = sol.extras
-    assert sol.status == "feasible" or sol.reason == "no successful episode in 3000 episodes"
-    if sol.ok:
-        assert grid_violations(small_problem, sol.sd, M) == [] and sol.sd.sum() <= grid_optimum + 1e-9
-    if ex["converged"]:
+    assert sol.status == "feasible", sol.reason
+    assert 1 <= ex["first_success_episode"] <= ex["episodes"] <= 3000
+    assert grid_violations(small_problem, sol.sd, M) == [] and sol.sd.sum() <= grid_optimum + 1e-9
+    converges = (name, reading) == ("iql", {"convergence": "no-better", "patience": 50})
+    assert ex["converged"] == converges, ex["convergence_episode"]
+    if converges:
         assert ex["first_success_episode"] <= ex["convergence_episode"] <= ex["episodes"] < 3000
+    else:
+        assert ex["convergence_episode"] is None and ex["episodes"] == 3000
 
 
-def test_learner_rejects_bad_settings(small_problem):
-    for name, bad in [("iavrl", {"epsilon_means": "sometimes"}), ("iavrl", {"ties": "middle"}), ("iavrl", {"epsilon": 1.5}),
-                      ("iavrl", {"levels": 1}), ("iql", {"convergence": "fixed-point"}), ("iavrl", {"patience": -1})]:
-        key = next(iter(bad))
-        with pytest.raises(SettingsError, match=f"setting {key} = "):       # --set and settings files
-            make_solver(name, bad)
-        cls = solver_class(name)                                            # settings built in Python
-        sol = cls(dataclasses.replace(cls.Settings(), **bad)).solve(small_problem)
-        assert sol.status == "failed" and f"setting {key} = " in sol.reason, sol.reason
+@pytest.mark.parametrize("name, key, value, rule", [
+    ("iavrl", "epsilon_means", "sometimes", "use one of "), ("iavrl", "ties", "middle", "use one of "),
+    ("iavrl", "epsilon", 1.5, "must lie in [0, 1]"), ("iavrl", "levels", 1, "must lie in [2, "),
+    ("iql", "convergence", "fixed-point", "use one of "), ("iavrl", "patience", -1, "must lie in [0, ")])
+def test_learner_rejects_bad_settings(small_problem, name, key, value, rule):
+    """Refused where settings are made (--set, settings files) and by the solve (settings built in
+    Python), both naming the setting, its bad value and the rule it breaks."""
+    said = f"setting {key} = {value!r}: {rule}"
+    with pytest.raises(SettingsError, match=re.escape(said)):
+        make_solver(name, {key: value})
+    cls = solver_class(name)
+    sol = cls(dataclasses.replace(cls.Settings(), **{key: value})).solve(small_problem)
+    assert sol.status == "failed", (sol.status, sol.reason)
+    assert sol.reason.startswith(said), sol.reason
+    assert np.all(np.isnan(sol.sd))

@@ -8,7 +8,7 @@ import pytest
 from totp_bench.evaluation import check_profile
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.evaluation.run import solve_safely
-from totp_bench.model.robot import list_robots
+from totp_bench.model.robot_file import list_robots
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import REGISTRY, make_settings, make_solver
 
@@ -35,9 +35,7 @@ def _solver(name):
 def test_every_solver_on_every_robot(case, name):
     pr, lower = case
     sol = solve_safely(_solver(name), pr)
-    if REGISTRY[name].capabilities.grid and sol.status == "failed" and "episode" in sol.reason:
-        return  # a learner may end its small budget without success, and says so
-    assert sol.ok, sol.reason
+    assert sol.ok, sol.reason   # the learners too: each succeeds on every robot within its quick budget (seed 0)
     rep = check_profile(pr.robot, pr.path, sol.s, sol.sd, pr.torque, pr.friction)
     assert rep.max_grid_violation_pct < 1e-4, (pr.robot.name, rep.grid_torque_pct)
     assert execution_time(sol.s, sol.sd) >= lower * (1 - 1e-9)

@@ -2,7 +2,6 @@
 with the reachability solver) on the convex scenario, a labelled conservative inner approximation
 that holds the true limits on the full one."""
 
-import dataclasses
 import math
 
 import numpy as np
