@@ -16,7 +16,7 @@ from ..errors import TotpError
 from ..model.robot_file import load_robot
 from ..problem.scenario import load_scenario_path
 from .checker import check_profile, check_samples
-from .metrics import execution_time
+from .metrics import execution_time, segment_times
 
 
 def _read(path):
@@ -92,7 +92,7 @@ def _check_times(path, df, s, sd):
     back = np.nonzero(np.diff(t) < 0)[0]
     if back.size:
         raise TotpError(f"{path}: row {back[0] + 3}: t runs backwards ({t[back[0] + 1]:.9g} s after {t[back[0]]:.9g} s)")
-    implied = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(s) / (sd[:-1] + sd[1:]))])
+    implied = np.concatenate([[0.0], np.cumsum(segment_times(s, sd))])
     off = np.abs(t - implied) > T_RTOL * max(implied[-1], 1e-12)
     if off.any():
         k = int(np.nonzero(off)[0][0])

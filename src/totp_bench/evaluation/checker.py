@@ -314,12 +314,18 @@ def check_samples(robot, path, t, s, sd, sdd, torque, friction) -> CheckReport:
     return rep
 
 
+def known_grid_states(problem, s):
+    """(q, q', q'') the discretisation already evaluated, when s are the problem's own points
+    (else None: the checker evaluates the path at s itself)."""
+    d = problem.disc
+    same = d.s.size == np.size(s) and np.array_equal(d.s, s)
+    return (d.q, d.qp, d.qpp) if same else None
+
+
 def check_solution(problem, solution, rate=1000.0, keep_samples=False) -> CheckReport:
     """check_profile of a solution on its problem: its scheme, and the q, q', q'' the
     discretisation already evaluated on the same path (the coefficient tables m, c, f, g and the
     solvers' rows are not used)."""
-    d = problem.disc
-    same = d.s.size == solution.s.size and np.array_equal(d.s, solution.s)
     return check_profile(problem.robot, problem.path, solution.s, solution.sd, problem.torque, problem.friction,
                          rate=rate, scheme=problem.scheme, keep_samples=keep_samples,
-                         grid_states=(d.q, d.qp, d.qpp) if same else None)
+                         grid_states=known_grid_states(problem, solution.s))

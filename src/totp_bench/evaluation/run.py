@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..caches import Cache
 from ..errors import TotpError
 from ..solvers.base import Solution
 from .certify import Certification, certify as certify_loop
@@ -22,7 +23,8 @@ from .checker import CheckReport, check_solution
 from .metrics import metrics
 
 WARM_UP_POINTS = 12
-_WARM: set = set()            # solvers whose compiled code is loaded in this process (warm_up)
+WARMED = Cache("warmed-up solvers", "the seconds of each solver's warm-up solve (its load_time)",
+               "the process: a solver is warmed up once; clear_all() makes the next run warm it again", 1000)
 UNCERTIFIED = "uncertified"   # status of a run whose certification failed (the profile holds at grid points)
 
 SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "grid_m", "seed", "status",
@@ -51,15 +53,15 @@ def warm_up(solver, problem) -> float:
     """Run a solver once on the first few points before its timed run, so that its computation
     time does not include the one-off loading of compiled (numba) code. Once per solver and
     process; failures are ignored. Returns the seconds it took (0 when the solver was warm)."""
-    if solver.name in _WARM:
-        return 0.0
-    _WARM.add(solver.name)
-    t0 = time.perf_counter()
-    try:
-        solver.solve(problem.head(min(WARM_UP_POINTS, problem.N)))
-    except Exception:  # noqa: BLE001 - a warm-up only
-        pass
-    return time.perf_counter() - t0
+    def solve_head() -> float:
+        t0 = time.perf_counter()
+        try:
+            solver.solve(problem.head(min(WARM_UP_POINTS, problem.N)))
+        except Exception:  # noqa: BLE001 - a warm-up only
+            pass
+        return time.perf_counter() - t0
+    seconds, warm = WARMED.get(solver.name, solve_head)
+    return 0.0 if warm else seconds
 
 
 def solve_safely(solver, problem, warm=None) -> Solution:

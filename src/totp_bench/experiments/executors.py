@@ -95,14 +95,18 @@ class Reaper:
         self.proc.wait(10)
 
 
+def _run_reported(job, check):
+    """run_job in a child: anything it raises becomes a failed row (the parent decides)."""
+    try:
+        return run_job(job, check)
+    except BaseException as exc:  # noqa: BLE001 - report anything
+        return failed_row(job, f"{type(exc).__name__}: {exc}"), {}
+
+
 def _child(conn, job, check):
     try:
         conn.send("started")
-        try:
-            res = run_job(job, check)
-        except BaseException as exc:  # noqa: BLE001 - report anything, the parent decides
-            res = (failed_row(job, f"{type(exc).__name__}: {exc}"), {})
-        conn.send(res)
+        conn.send(_run_reported(job, check))
     except (BrokenPipeError, EOFError, OSError):   # the parent is gone (killed): end quietly
         pass
     finally:
@@ -150,11 +154,7 @@ def _spawned_main():
     try:
         out.write(b"S\n")
         out.flush()
-        try:
-            res = run_job(job, check)
-        except BaseException as exc:  # noqa: BLE001
-            res = (failed_row(job, f"{type(exc).__name__}: {exc}"), {})
-        out.write(base64.b64encode(pickle.dumps(res)) + b"\n")
+        out.write(base64.b64encode(pickle.dumps(_run_reported(job, check))) + b"\n")
         out.flush()
     except (BrokenPipeError, OSError):
         pass

@@ -153,9 +153,10 @@ class DiscreteProblem:
         disc = dataclasses.replace(self.disc, **{k: getattr(self.disc, k)[sl] for k in ("s", "q", "qp", "qpp", "qpp_left")})
         return dataclasses.replace(self, disc=disc, _mvc=None, **arrays)
 
-    def infeasible_at_rest(self):
-        """Index of the first point that violates the limits even at sd = 0, or None."""
-        bad = np.nonzero(self.mvc < 0)[0]
+    def infeasible_at_rest(self, mvc=None):
+        """Index of the first point that violates the limits even at sd = 0 (mvc < 0; `mvc` a
+        solver's own, else the problem's), or None."""
+        bad = np.nonzero((self.mvc if mvc is None else mvc) < 0)[0]
         return int(bad[0]) if bad.size else None
 
     # --- torques -------------------------------------------------------------------------

@@ -149,12 +149,10 @@ def torque_samples(problem, s, sd, rate=1000.0):
     controller rate, in time order (what check_solution(..., keep_samples=True) keeps in
     report.controller, the rows of trajectory_<rate>hz.csv); grid: the samples where the scheme
     imposes the limits (segment starts; under interpolation segment ends too)."""
-    from ..evaluation.checker import END, INNER, START, evaluate_samples
+    from ..evaluation.checker import END, INNER, START, evaluate_samples, known_grid_states
     s, sd = np.asarray(s, float), np.asarray(sd, float)
-    d = problem.disc
-    same = d.s.size == s.size and np.array_equal(d.s, s)
     smp = evaluate_samples(problem.robot, problem.path, s, sd, problem.torque, problem.friction, rate,
-                           grid_states=(d.q, d.qp, d.qpp) if same else None)
+                           grid_states=known_grid_states(problem, s))
     ctrl = smp.select(smp.kind == INNER)
     ctrl = ctrl.select(np.argsort(ctrl.t, kind="stable"))
     grid_kinds = (START, END) if problem.scheme == "interpolation" else (START,)

@@ -38,7 +38,7 @@ from ..problem.bounds import accel_bounds_arrays, far_ok
 from ._levels import RANGE_TOL, grid_delta, level_floor
 from .base import Capabilities, Settings, Solution, Solver, failed, unposable
 from .nigm import nigm_kernel   # the prior knowledge of section 5.1 step 3 is NIGM's profile
-from .settings import settings_problem
+from .settings import invalid_settings
 
 BYTES_PER_ENTRY = 4    # one float32 per action of a visited state (the tried flag is its bit pattern)
 BYTES_PER_STATE = 24   # the dense per-state record of `store_new` (STATE)
@@ -700,14 +700,11 @@ class GridLearner(Solver):
     def explore_among(self, st):
         return EXPLORE_NONNEGATIVE
 
-    def _check(self, st):
-        return settings_problem(type(self), st)     # the one table of valid values (settings.RANGES)
-
     def solve(self, problem) -> Solution:
         st = self.settings
-        bad = self._check(st)
-        if bad:
-            return failed(self.name, problem, "failed", bad)
+        bad = invalid_settings(self, problem)
+        if bad is not None:
+            return bad
         t0 = time.perf_counter()
         bad = unposable(self.name, problem)   # computes the MVC, counted in the build time
         if bad is not None:

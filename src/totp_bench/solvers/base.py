@@ -61,10 +61,9 @@ def unposable(solver, problem, rest=True, mvc=None, **kw) -> Solution | None:
     k = problem.standstill_point()
     if k is not None:
         return failed(solver, problem, "failed", stands_still(problem.s[k]), **kw)
-    if rest:
-        bad = np.nonzero((problem.mvc if mvc is None else mvc) < 0)[0]
-        if bad.size:
-            return failed(solver, problem, "infeasible", violated_at_rest(problem.s[int(bad[0])]), **kw)
+    k = problem.infeasible_at_rest(mvc) if rest else None
+    if k is not None:
+        return failed(solver, problem, "infeasible", violated_at_rest(problem.s[k]), **kw)
     return None
 
 

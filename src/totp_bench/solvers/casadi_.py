@@ -32,11 +32,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..errors import ProblemError
 from ..caches import Cache
+from ..errors import ProblemError
 from ._rows import Rows, make_feasible, row_blocks
 from .base import Capabilities, Settings, Solution, Solver, failed, register, solver_class, unposable
 from .reachability import proven
+from .settings import invalid_settings
 
 WARM_STARTS = ("scp", "socp", "none")
 IPOPT_STATUS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "feasible"}
@@ -134,13 +135,13 @@ class Casadi(Solver):
         to start IPOPT from, interpolated in x = sd^2; if IPOPT's point from there is not usable,
         the solve goes on from the usual warm start (`warm_start` setting)."""
         st = self.settings
+        bad = invalid_settings(self, problem)
+        if bad is not None:
+            return bad
         if warm is not None:
             sol = self.solve_from(problem, warm)
             if sol is not None:
                 return sol
-        if st.warm_start not in WARM_STARTS:
-            return failed(self.name, problem, "failed",
-                          f"unknown warm_start {st.warm_start!r}; use one of {', '.join(WARM_STARTS)}")
         t_start = time.perf_counter()
         bad = unposable(self.name, problem)
         if bad is not None:
@@ -186,19 +187,14 @@ class Casadi(Solver):
                                     rows.scheme)
         t_built = time.perf_counter()
         ipopt_status, y, iters = self.run_ipopt(solver, rows, y0)
-        status = solution_status(ipopt_status)
-        if status is None or y is None:
-            return None
-        rep = make_feasible(rows, y, self.settings.feas_tol)
-        if rep.sd is None:
-            return None
+        t_solved = time.perf_counter()
         extras = {"ipopt_status": ipopt_status, "ipopt_iterations": iters, "compiled_from_cache": cached,
-                  "warm_start": "given profile (previous refinement round)", "max_row_violation": rep.violation,
-                  "shrink": rep.shrink, "graph_time": t_built - t_start}
-        if status == "optimal":
-            extras["optimality"] = "local optimum (IPOPT Solve_Succeeded), held to the certified bound"
-        return proven(problem, Solution(self.name, problem.s.copy(), rep.sd, status, exact=True, extras=extras,
-                                        build_time=t_built - t_start, solve_time=time.perf_counter() - t_built))
+                  "warm_start": "given profile (previous refinement round)", "graph_time": t_built - t_start}
+        sol = self.result(problem, rows, ipopt_status, y, None, extras)   # no fallback: None instead
+        if not sol.ok:
+            return None
+        sol.build_time, sol.solve_time = t_built - t_start, t_solved - t_built
+        return sol
 
     def warm_start(self, problem) -> Solution | None:
         """The start: scp or socp with THEIR DEFAULT settings (the dataclass, not a user's settings

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from ._grid import LEARNER_CAPABILITIES, build_mdp, grid_dp_kernel
 from .base import Settings, Solution, Solver, failed, register, unposable
-from .settings import settings_problem
+from .settings import invalid_settings
 
 OBJECTIVES = ("return", "time")
 TERMINALS = ("none", "prior", "braking")
@@ -39,9 +39,9 @@ class GridDP(Solver):
 
     def solve(self, problem) -> Solution:
         st = self.settings
-        bad = settings_problem(type(self), st)     # the one table of valid values (settings.RANGES)
-        if bad:
-            return failed(self.name, problem, "failed", bad)
+        bad = invalid_settings(self, problem)
+        if bad is not None:
+            return bad
         t0 = time.perf_counter()
         bad = unposable(self.name, problem)   # computes the MVC, counted in the build time
         if bad is not None:

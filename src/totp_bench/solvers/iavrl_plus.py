@@ -186,11 +186,6 @@ class IAVRLPlus(GridLearner):
     convergence_tests = ("no-better", "unchanged", "fixed-point")
     setting_choices = {"explore_pick": _CHOICES["ties"]}
 
-    def _check(self, st):
-        if st.explore_pick not in _CHOICES["ties"]:
-            return f"setting explore_pick = {st.explore_pick!r}: use one of {', '.join(_CHOICES['ties'])}"
-        return super()._check(st)
-
     def learn(self, st, mdp, p_explore):
         """GridLearner's solve with `plus_learn_kernel` in place of `learn_kernel`."""
         return plus_learn_kernel((mdp.s, mdp.delta, mdp.M, mdp.args), mdp.T, mdp.kT,

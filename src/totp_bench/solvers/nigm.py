@@ -19,6 +19,7 @@ from ..problem.bounds import segment_bounds
 from ._levels import RANGE_TOL, grid_delta, level_floor
 from ._phase import max_x_reaching
 from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
+from .settings import invalid_settings
 
 
 @njit(cache=True)
@@ -84,10 +85,11 @@ class NIGM(Solver):
     Settings = NIGMSettings
 
     def solve(self, problem) -> Solution:
+        bad = invalid_settings(self, problem)
+        if bad is not None:
+            return bad
         t0 = time.perf_counter()
         M = int(self.settings.levels)
-        if M < 2:
-            return failed(self.name, problem, "failed", f"levels must be >= 2, got {M}")
         bad = unposable(self.name, problem, rest=False)
         if bad is not None:
             return bad

@@ -68,6 +68,7 @@ from ..problem.bounds import accel_bounds_arrays, segment_bounds
 from ._kkt import polish
 from ._phase import BISECT, max_x_reaching
 from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
+from .settings import invalid_settings
 
 ALPHA_TOL = 1e-12    # |alpha| of a row (rows are O(1)) below this: the row does not bound u
 KERNEL_RTOL = 1e-8   # rows and the u-interval kernel are two codings of one limit set: agreement
@@ -568,9 +569,9 @@ class Reachability(Solver):
     setting_choices = {"greedy_failure": GREEDY_FAILURE}
 
     def solve(self, problem) -> Solution:
-        if self.settings.greedy_failure not in GREEDY_FAILURE:
-            return failed(self.name, problem, "failed", f"greedy_failure must be one of {GREEDY_FAILURE}, "
-                          f"got {self.settings.greedy_failure!r}")
+        bad = invalid_settings(self, problem)
+        if bad is not None:
+            return bad
         t0 = time.perf_counter()
         bad = unposable(self.name, problem, rest=False)
         if bad is not None:

@@ -28,12 +28,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..problem.profile import execution_time
-from .base import Capabilities, Settings, Solution, Solver, register
-from .reachability import proven
 from ._convex import SOLVED, clarabel_options, convex_model
 from ._rows import Rows, make_feasible, tangent_bound
+from .base import Capabilities, Settings, Solution, Solver, register
+from .reachability import proven
+from .settings import invalid_settings
 from .socp import APPROXIMATIONS, SOCP, SOCPSettings
-
 
 
 @dataclass
@@ -78,6 +78,9 @@ class SCP(Solver):
 
     def solve(self, problem) -> Solution:
         st = self.settings
+        bad = invalid_settings(self, problem)
+        if bad is not None:
+            return bad
         start = SOCP(SOCPSettings(approximation=st.start_approximation, tangent_floor=st.tangent_floor,
                                   clarabel_tol=st.clarabel_tol, clarabel_max_iter=st.clarabel_max_iter,
                                   feas_tol=st.feas_tol)).solve(problem)

@@ -15,7 +15,7 @@ from pathlib import Path
 from .. import locations
 from ..errors import SettingsError
 from ..tomlfile import load_toml
-from .base import Solver, solver_class
+from .base import Solution, Solver, failed, solver_class
 
 MAX_LEVELS = 100_000          # M; the grid MDP holds about 32 B per (point, level): see MAX_GRID_CELLS
 MAX_GRID_CELLS = 50_000_000   # N x (M + 1) of a grid solver: about 1.6 GB of states and values
@@ -57,6 +57,13 @@ def settings_problem(solver_cls, st) -> str:
         if not lo <= v <= hi:
             return f"setting {f.name} = {v!r}: must lie in [{lo:g}, {hi:g}]"
     return ""
+
+
+def invalid_settings(solver, problem) -> Solution | None:
+    """The check at the top of every solve: a failed Solution naming the first setting outside
+    its valid values (settings built in Python do not pass through make_settings), else None."""
+    bad = settings_problem(type(solver), solver.settings)
+    return failed(solver.name, problem, "failed", bad) if bad else None
 
 
 def field_types(cls) -> dict:

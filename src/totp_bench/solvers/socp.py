@@ -46,6 +46,7 @@ from ..errors import ProblemError
 from ._convex import INFEASIBLE, SOLVED, ConvexResult, clarabel_options, convex_model
 from ._rows import Rows, locate_infeasibility, make_feasible, tangent_bound
 from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
+from .settings import invalid_settings
 
 APPROXIMATIONS = ("mvc-tangent", "velocity-limit")
 
@@ -72,9 +73,9 @@ class SOCP(Solver):
 
     def solve(self, problem) -> Solution:
         st = self.settings
-        if st.approximation not in APPROXIMATIONS:
-            return failed(self.name, problem, "failed",
-                          f"unknown approximation {st.approximation!r}; use one of {', '.join(APPROXIMATIONS)}")
+        bad = invalid_settings(self, problem)
+        if bad is not None:
+            return bad
         t_start = time.perf_counter()
         bad = unposable(self.name, problem)
         if bad is not None:

@@ -47,6 +47,7 @@ from ..errors import ProblemError
 from ..problem.problem import violated_at_rest
 from ..problem.profile import execution_time
 from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
+from .settings import invalid_settings
 from .reachability import proven
 
 APPROXIMATIONS = ("mvc-tangent", "velocity-bound")
@@ -224,9 +225,9 @@ class Toppra(Solver):
 
     def solve(self, problem) -> Solution:
         st = self.settings
-        if st.approximation not in APPROXIMATIONS or st.passes < 1:
-            return failed(self.name, problem, "failed", f"approximation must be one of {APPROXIMATIONS} and "
-                          f"passes >= 1, got {st.approximation!r}, {st.passes}")
+        bad = invalid_settings(self, problem)
+        if bad is not None:
+            return bad
         t0 = time.perf_counter()
         bad = unposable(self.name, problem, rest=False)
         if bad is not None:
