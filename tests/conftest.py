@@ -1,11 +1,13 @@
 """Shared fixtures: the reference robot and path, built problems (session-scoped: IK once)."""
 
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import settings as hypothesis_settings
 
+from totp_bench.locations import package_data
 from totp_bench.model import load_robot
 from totp_bench.problem.scenario import Scenario, build, load_scenario_path
 
@@ -15,6 +17,22 @@ hypothesis_settings.load_profile("deterministic")
 
 DATA = Path(__file__).parent / "data"
 ONE_JOINT = DATA / "one_joint"
+
+
+def edited_robot(tmp_path, source="gsk_rb03a1", toml=None, urdf=None, folder="edited_robot"):
+    """A copy of a robot folder (a shipped robot's name, or a folder) in tmp_path, its robot.toml
+    and robot.urdf passed through the text edits given (each must change its file)."""
+    src = source if isinstance(source, Path) else package_data() / "robots" / source
+    dst = tmp_path / folder
+    shutil.copytree(src, dst)
+    for name, edit in (("robot.toml", toml), ("robot.urdf", urdf)):
+        if edit is not None:
+            f = dst / name
+            old = f.read_text()
+            new = edit(old)
+            assert new != old, f"the edit of {name} changed nothing"
+            f.write_text(new)
+    return dst
 
 
 @pytest.fixture(scope="session")

@@ -4,27 +4,20 @@ input. Then the sweep behaviours: per-solver --set, failed rows retried, truncat
 Dask (timeouts enforced on daemonic workers, a bounded wait for workers, an unreachable
 scheduler) on a local cluster on 127.0.0.1."""
 
-import shutil
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
-from conftest import DATA
-from totp_bench.locations import package_data
+from conftest import DATA, edited_robot
 from totp_bench.cli import main
 from totp_bench.experiments.store import ResultStore
 
-REFERENCE = package_data() / "robots" / "gsk_rb03a1"
 SMALL = ["--points", "40", "--quiet"]
 
 
 def broken_robot(tmp):
-    folder = tmp / "broken_robot"
-    shutil.copytree(REFERENCE, folder)
-    toml = folder / "robot.toml"
-    toml.write_text(toml.read_text().replace("gear_ratio = 120", "gear_ratio = \"many\"", 1))
-    return folder
+    return edited_robot(tmp, toml=lambda t: t.replace("gear_ratio = 120", "gear_ratio = \"many\"", 1),
+                        folder="broken_robot")
 
 
 def results_dir(tmp, content: bytes):

@@ -1,17 +1,14 @@
 """The CLI end to end, and every bad input with its clear message, a non-zero exit, no traceback."""
 
-import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
-from totp_bench.locations import package_data
 from totp_bench.cli import main
 from totp_bench.evaluation.run import SUMMARY_COLUMNS
-from conftest import DATA
+from conftest import DATA, edited_robot
 
 
 def run_cli(*args):
@@ -48,12 +45,7 @@ def test_solvers_lists_the_registry(capsys):
 
 
 def _bad_robot(tmp_path, edit):
-    src = package_data() / "robots" / "gsk_rb03a1"
-    dst = tmp_path / "bad_robot"
-    shutil.copytree(src, dst)
-    toml = dst / "robot.toml"
-    toml.write_text(edit(toml.read_text()))
-    return dst
+    return edited_robot(tmp_path, toml=edit, folder="bad_robot")
 
 
 BAD_INPUTS = {

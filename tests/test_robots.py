@@ -4,8 +4,6 @@
 against the URDF of the installed example-robot-data package."""
 
 import importlib.metadata
-import shutil
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -19,6 +17,7 @@ from totp_bench.model import list_robots, load_robot
 from totp_bench.model.check_robot import check_robot
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import REGISTRY, make_solver
+from conftest import edited_robot
 
 ROBOTS_DIR = package_data() / "robots"
 SHIPPED = ("gsk_rb03a1", "puma560", "ur5")
@@ -137,10 +136,7 @@ def test_puma_drive_numbers(puma):
 
 
 def test_a_negative_gear_ratio_only_flips_direction(puma, tmp_path):
-    flipped = tmp_path / "puma"
-    shutil.copytree(ROBOTS_DIR / "puma560", flipped)
-    toml = flipped / "robot.toml"
-    toml.write_text(toml.read_text().replace("gear_ratio = -62.6111", "gear_ratio = 62.6111"))
+    flipped = edited_robot(tmp_path, "puma560", toml=lambda t: t.replace("gear_ratio = -62.6111", "gear_ratio = 62.6111"))
     r = load_robot(flipped)
     assert r.drives[0].gear_ratio == -puma.drives[0].gear_ratio
     for attr in ("speed_limits", "viscous", "coulomb"):
@@ -205,23 +201,16 @@ def test_check_robot_cli_prints_the_table(capsys):
 
 
 def test_check_robot_warns_when_gravity_exceeds_a_limit(tmp_path, capsys):
-    weak = tmp_path / "weak"
-    shutil.copytree(ROBOTS_DIR / "puma560", weak)
-    toml = weak / "robot.toml"
-    text = toml.read_text()
     old = "continuous_curve = [[0, 0.576296], [778.2677, 0.576296], [1556.5353, 0.461037]]"
-    assert old in text
-    toml.write_text(text.replace(old, "continuous_curve = [[0, 0.2], [1556.5353, 0.2]]"))  # 21.6 N m at joint 2
+    weak = edited_robot(tmp_path, "puma560",   # 21.6 N m at joint 2
+                        toml=lambda t: t.replace(old, "continuous_curve = [[0, 0.2], [1556.5353, 0.2]]"))
     assert main(["check-robot", "--robot", str(weak)]) == 0
     out = capsys.readouterr().out
     assert "WARNING: joint joint_2: gravity alone" in out and "continuous torque limit" in out
 
 
 def test_check_robot_without_a_path(tmp_path, capsys):
-    bare = tmp_path / "bare"
-    shutil.copytree(ROBOTS_DIR / "puma560", bare)
-    toml = bare / "robot.toml"
-    toml.write_text(toml.read_text().replace('default_path = "puma560_tilted_rectangle"\n', ""))
+    bare = edited_robot(tmp_path, "puma560", toml=lambda t: t.replace('default_path = "puma560_tilted_rectangle"\n', ""))
     assert main(["check-robot", "--robot", str(bare)]) == 0
     assert "no path: the path check is skipped" in capsys.readouterr().out
 
@@ -246,7 +235,6 @@ def test_check_from_fresh_files_agrees_at_the_grid_points(robot_name, path_file)
     """reachability at 60 uniform points, then the checker on a robot and path loaded afresh (as
     `totp-bench check` does): within 1e-6 % of every limit at the grid points (issue 9 target)."""
     from totp_bench.evaluation import check_profile
-    from totp_bench.model.path import load_path
     from totp_bench.problem.scenario import Scenario, build, load_scenario_path
     from totp_bench.solvers import make_solver
     p = build(Scenario(robot=robot_name, path=path_file, discretisation="uniform", points=60))

@@ -4,35 +4,26 @@ or joint, urdfdom's own stderr lines never reach the user, and the CLI exits 2 w
 traceback."""
 
 import re
-import shutil
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import DATA
-from totp_bench.locations import package_data
+from conftest import DATA, edited_robot
 from totp_bench.cli import main
 from totp_bench.errors import RobotFileError
 from totp_bench.model import load_robot
 
-REFERENCE = package_data() / "robots" / "gsk_rb03a1"
 LINK2 = ('<mass value="3.909"/>', '<inertia ixx="0.0477" iyy="0.0329" izz="0.0205" ixy="0" ixz="0" iyz="0"/>')
 
 
 def broken(tmp_path, old, new, count=1, toml_extra=""):
     """A copy of the reference robot whose URDF has `old` replaced by `new`."""
-    folder = tmp_path / "broken"
-    shutil.copytree(REFERENCE, folder)
-    urdf = folder / "robot.urdf"
-    text = urdf.read_text()
-    assert old in text, old
-    urdf.write_text(text.replace(old, new, count))
-    if toml_extra:
-        toml = folder / "robot.toml"
-        toml.write_text(toml.read_text().replace('tool_frame = ', f'{toml_extra}\ntool_frame = ', 1))
-    return folder
+    def urdf(text):
+        assert old in text, old
+        return text.replace(old, new, count)
+    toml = (lambda t: t.replace('tool_frame = ', f'{toml_extra}\ntool_frame = ', 1)) if toml_extra else None
+    return edited_robot(tmp_path, urdf=urdf, toml=toml, folder="broken")
 
 
 CASES = {
@@ -56,12 +47,7 @@ CASES = {
 def test_each_urdf_defect_is_one_line_naming_the_link(case, tmp_path, capfd):
     old, new, message = CASES[case]
     if isinstance(old, re.Pattern):
-        folder = tmp_path / "broken"
-        shutil.copytree(REFERENCE, folder)
-        urdf = folder / "robot.urdf"
-        text, n = old.subn(new, urdf.read_text(), count=1)
-        assert n == 1
-        urdf.write_text(text)
+        folder = edited_robot(tmp_path, urdf=lambda text: old.sub(new, text, count=1), folder="broken")
     else:
         folder = broken(tmp_path, old, new)
     with pytest.raises(RobotFileError) as exc:
@@ -86,9 +72,8 @@ def test_a_declared_massless_link_is_accepted(tmp_path):
 
 def test_urdfdom_stderr_is_captured_for_a_file_pinocchio_rejects(tmp_path, capfd):
     """Well-formed XML that is not a robot: pinocchio fails; its stderr is folded into the error."""
-    folder = tmp_path / "norobot"
-    shutil.copytree(REFERENCE, folder)
-    (folder / "robot.urdf").write_text('<?xml version="1.0"?>\n<robot name="r"><link name="a"/><link name="a"/></robot>\n')
+    folder = edited_robot(tmp_path, urdf=lambda _: '<?xml version="1.0"?>\n<robot name="r"><link name="a"/>'
+                          '<link name="a"/></robot>\n', folder="norobot")
     with pytest.raises(RobotFileError) as exc:
         load_robot(folder)
     text = str(exc.value)
@@ -124,18 +109,14 @@ def _panda_urdf():
     ('"panda_finger_joint1"', "field 'locked_joints' must be a list of joint names or a table name = position, got 'panda_finger_joint1'"),
 ])
 def test_bad_locked_joints_are_named(spec, message, tmp_path):
-    folder = tmp_path / "panda"
-    shutil.copytree(DATA / "panda_locked", folder)
-    toml = folder / "robot.toml"
-    toml.write_text(re.sub(r"^locked_joints = .*$", f"locked_joints = {spec}", toml.read_text(), flags=re.M))
+    folder = edited_robot(tmp_path, DATA / "panda_locked", folder="panda",
+                          toml=lambda t: re.sub(r"^locked_joints = .*$", f"locked_joints = {spec}", t, flags=re.M))
     with pytest.raises(RobotFileError, match=re.escape(message)):
         load_robot(folder)
 
 
 def test_unlocked_fingers_are_a_joint_count_error(tmp_path):
-    folder = tmp_path / "panda"
-    shutil.copytree(DATA / "panda_locked", folder)
-    toml = folder / "robot.toml"
-    toml.write_text(re.sub(r"^locked_joints = .*$", "", toml.read_text(), flags=re.M))
+    folder = edited_robot(tmp_path, DATA / "panda_locked", folder="panda",
+                          toml=lambda t: re.sub(r"^locked_joints = .*$", "", t, flags=re.M))
     with pytest.raises(RobotFileError, match="7 \\[\\[joints\\]\\] entries but the URDF panda.urdf has 9 moving joints"):
         load_robot(folder)
