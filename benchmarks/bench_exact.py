@@ -9,7 +9,6 @@ N = 527 and 20 ms at N = 2000 on the reference.
 Run: python benchmarks/bench_exact.py   (writes results/exact/exact.md and exact.csv)"""
 
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
@@ -19,8 +18,8 @@ from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.provenance import provenance
 from totp_bench.solvers import make_solver
+from _bench import REPO, commit
 
-REPO = Path(__file__).resolve().parents[1]
 CASES = {
     "reference, 527 selective": Scenario(),
     "reference, 2000 uniform": Scenario(discretisation="uniform", points=2000),
@@ -35,14 +34,6 @@ CASES = {
 }
 WARMUP = 3
 REPEAT = 25
-
-
-def _commit():
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              cwd=REPO, timeout=10).stdout.strip() or "?"
-    except (OSError, subprocess.SubprocessError):
-        return "?"
 
 
 def timed(solver, problem):
@@ -77,9 +68,9 @@ def main(out=REPO / "results" / "exact"):
            "greedy [ms]": "{:.2f}", "total [ms]": "{:.2f}"}
     lines = ["# Exact reachability: the greedy pass, the interior point and its certificate", "",
              f"benchmarks/bench_exact.py, median of {REPEAT} solves after {WARMUP} warm-ups; commit "
-             f"{_commit()}, {prov['cpu']}, {prov['date_utc']}; versions "
+             f"{commit()}, {prov['cpu']}, {prov['date_utc']}; versions "
              + ", ".join(f"{k} {v}" for k, v in prov["versions"].items()) + "; settings: the defaults "
-             "(solvers/reachability.toml, solvers/casadi.toml)", "",
+             "(the Settings dataclasses: `totp-bench settings reachability`, `totp-bench settings casadi`)", "",
              "| " + " | ".join(df.columns) + " |", "|" + "---|" * len(df.columns)]
     for _, r in df.iterrows():
         lines.append("| " + " | ".join(fmt.get(c, "{}").format(r[c]) for c in df.columns) + " |")
