@@ -56,6 +56,22 @@ def describe(kind: str) -> str:
     return ", ".join(str(d) for d in search_dirs(kind))
 
 
+def is_file(path) -> bool:
+    """Path(path).is_file(), False for a name the file system cannot look up (NUL, too long)."""
+    try:
+        return Path(path).is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def is_dir(path) -> bool:
+    """Path(path).is_dir(), False for a name the file system cannot look up."""
+    try:
+        return Path(path).is_dir()
+    except (OSError, ValueError):
+        return False
+
+
 def find(kind: str, name: str) -> Path | None:
     """The first robot folder (kind "robots") or file NAME.toml ("paths", "solvers") of that name
     on the search path, or None."""
@@ -63,11 +79,8 @@ def find(kind: str, name: str) -> Path | None:
         return None
     for d in search_dirs(kind):
         cand = d / name if kind == "robots" else d / (name if name.endswith(".toml") else f"{name}.toml")
-        try:
-            if (cand / "robot.toml").is_file() if kind == "robots" else cand.is_file():
-                return cand
-        except (OSError, ValueError):  # a name the file system cannot look up (NUL, too long)
-            return None
+        if is_file(cand / "robot.toml" if kind == "robots" else cand):
+            return cand
     return None
 
 

@@ -353,13 +353,10 @@ def find_path_file(path_file) -> FsPath:
     """A path file: an existing file as given, else a path name (with or without .toml) on the
     search path (locations.py: TOTP_BENCH_HOME, then the package's data/paths)."""
     p = FsPath(path_file)
-    try:
-        if p.is_file():
-            return p
-        if p.is_dir():
-            raise PathError(f"{p}: a folder, not a path file")
-    except (OSError, ValueError):
-        pass
+    if locations.is_file(p):
+        return p
+    if locations.is_dir(p):
+        raise PathError(f"{p}: a folder, not a path file")
     found = locations.find("paths", str(path_file))
     if found is not None:
         return found

@@ -25,14 +25,11 @@ def list_robots():
 
 def _resolve(name_or_path) -> Path:
     """The robot folder: a folder path, a robot.toml path, or a robot name on the search path."""
-    try:
-        p = Path(name_or_path)
-        if p.is_dir():
-            return p.resolve()
-        if p.name == "robot.toml" and p.is_file():
-            return p.parent.resolve()
-    except (OSError, ValueError):  # a name the file system cannot even look up (NUL, too long)
-        pass
+    p = Path(name_or_path)
+    if locations.is_dir(p):
+        return p.resolve()
+    if p.name == "robot.toml" and locations.is_file(p):
+        return p.parent.resolve()
     found = locations.find("robots", str(name_or_path))
     if found is not None:
         return found
@@ -136,17 +133,9 @@ def _urdf_path(head: dict, folder: Path, where: str) -> Path:
         urdf = folder / spec
     else:
         raise RobotFileError(f"{where}: field 'urdf' must be a file name or a table {{ package = ..., file = ... }}, got {spec!r}")
-    if not _is_file(urdf):
+    if not locations.is_file(urdf):
         raise RobotFileError(f"{where}: field 'urdf' names {urdf}, which does not exist")
     return urdf
-
-
-def _is_file(path: Path) -> bool:
-    """path.is_file(), False for a name the file system cannot look up."""
-    try:
-        return path.is_file()
-    except (OSError, ValueError):
-        return False
 
 
 def _build_model(urdf: Path, where: str, massless=()) -> pin.Model:
@@ -322,7 +311,7 @@ def _default_path(name: str | None, folder: Path, where: str) -> Path | None:
     (the shipped robots name theirs in data/paths/, the one home of paths)."""
     if name is None:
         return None
-    if _is_file(folder / name):
+    if locations.is_file(folder / name):
         return folder / name
     found = locations.find("paths", name)
     if found is None:
