@@ -84,9 +84,10 @@ def small_problem(robot, stadium):
     return build(Scenario(discretisation="uniform", points=60), robot=robot, path=stadium)
 
 
-# measured: iavrl, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, paper
-# settings (prior on): its return as % of grid-dp's (test_learners pins it, test_iavrl_plus beats it)
-IAVRL_PCT_SEED0 = 89.007
+# measured: iavrl, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, defaults
+# but ties = "random" and no prior (test_learners.SMALL): its return as % of grid-dp's
+# (test_learners pins it, test_iavrl_plus beats it)
+IAVRL_PCT_SEED0 = 71.608
 GRID_U_TOL = 1e-9
 
 

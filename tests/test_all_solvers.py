@@ -23,7 +23,10 @@ from conftest import both_end_residuals, scaled_limits
 
 GRID_LEVELS = 100
 # settings that keep the generic checks quick for the solvers whose defaults are full reproductions
-QUICK = {"iql": {"max_episodes": 20000}, "q-learning": {"max_episodes": 20000}}
+QUICK = {"iql": {"max_episodes": 20000}, "q-learning": {"max_episodes": 20000},
+         "iavrl": {"ties": "random", "convergence": "no-better"}}
+# iavrl: its default ties kill the start of so short a path and, with random ties, it dies before the
+# return stays unchanged (test_learners.test_highest_ties_kill_the_start_of_a_short_path)
 
 
 def quick_solver(name):

@@ -98,14 +98,19 @@ def _md_table(report, heading):
     return [dict(zip(rows[0], r)) for r in rows[2:]]
 
 
-def test_reproduce_table1_small(tmp_path):
+def test_reproduce_table1_small(tmp_path, monkeypatch):
     """reproduce table1 on 40 x 60 with 2 repeats: the paper's jobs (ni-like, nigm, iql and iavrl
     without prior, seeds 0 and 1) and our extra rows (grid-dp, iavrl-plus, the continuous solvers),
-    every one a success; Table 1 and 2 carry the published numbers and our NI-like run (60 is no
-    paper grid, so no other row of ours is there); the scenario table has every variant with its
-    status, run count and the numbers of results.csv."""
-    from totp_bench.experiments.paper import GRIDS, published
+    every one a success; Table 1 and 2 list the grid as run (40 x 60, not the paper's) with our
+    numbers, "-" for the paper's columns and the ours/paper ratios; the scenario table has every
+    variant with its status, run count and the numbers of results.csv. iavrl runs with random ties
+    and the no-better test from a settings file on the search path (its defaults kill the start of
+    so short a path: test_learners.test_highest_ties_kill_the_start_of_a_short_path)."""
     from totp_bench.reports.markdown import fmt
+    home = tmp_path / "home"
+    (home / "solvers").mkdir(parents=True)
+    (home / "solvers" / "iavrl.toml").write_text('ties = "random"\nconvergence = "no-better"\n')
+    monkeypatch.setenv("TOTP_BENCH_HOME", str(home))
     out = tmp_path / "rep"
     assert main(["reproduce", "table1", "--repeat", "2", "--points", "40", "--levels", "60", "--quiet",
                  "--out", str(out)]) == 0
@@ -128,22 +133,20 @@ def test_reproduce_table1_small(tmp_path):
     assert all(G["grid-dp"] >= df["return"][df.solver == n].max() - 1e-9 for n in learners + ("nigm",))
 
     report = (out / "report.md").read_text()
-    pub = {b["levels"]: {p["solver"]: p for p in b["rows"]} for b in published()["table1"]}
     t1 = _md_table(report, "## Table 1: conservative (constant) torque limits, no prior knowledge")
-    assert [(r["grid"], r["algorithm"]) for r in t1] == [(f"527 x {M}", a) for M in GRIDS
-                                                         for a in ("ni-like", "nigm", "iql", "iavrl")]
+    assert [(r["grid"], r["algorithm"]) for r in t1] == [("40 x 60", a) for a in ("ni-like", "nigm", "iql", "iavrl")]
     for r in t1:
-        paper = pub[int(r["grid"].split(" x ")[1])][r["algorithm"]]
-        assert (r["return paper"], r["exec. time [s] paper"]) == (fmt(paper["return"]), fmt(paper["execution_time"]))
-    for r in (r for r in t1 if r["algorithm"] == "ni-like"):
-        assert r["runs ok"] == "1/1"
-        assert (r["return ours"], r["exec. time [s] ours"]) == (fmt(G["ni-like"]), fmt(T["ni-like"]))
+        assert r["runs ok"] == ("2/2" if r["algorithm"] in ("iql", "iavrl") else "1/1")
+        assert (r["return ours"], r["exec. time [s] ours"]) == (fmt(G[r["algorithm"]]), fmt(T[r["algorithm"]]))
+        assert all(r[c] == "-" for c in r if c.endswith(" paper"))
+        ratios = [r[c] for c in ("first success ours/paper", "convergence ep. ours/paper", "comp. time ours/paper")]
+        assert ratios == (["-"] * 3 if r["algorithm"] in ("iql", "iavrl") else [""] * 3)
+    assert "Not the paper's grid" in report
     t2 = _md_table(report, "## Table 2: IQL and IAVRL as % of NI-like and NIGM (conservative limits)")
-    assert [(r["grid"], r["algorithm"]) for r in t2] == [(f"527 x {M}", a) for M in GRIDS for a in ("iql", "iavrl")]
+    assert [(r["grid"], r["algorithm"]) for r in t2] == [("40 x 60", a) for a in ("iql", "iavrl")]
     for r in t2:
-        paper = pub[int(r["grid"].split(" x ")[1])]
-        want = 100 * paper[r["algorithm"]]["return"] / paper["nigm"]["return"]
-        assert r["return % of NIGM paper"] == fmt(want)
+        assert r["return % of NIGM ours"] == fmt(100 * G[r["algorithm"]] / G["nigm"])
+        assert all(r[c] == "-" for c in r if c.endswith(" paper"))
 
     path = df.path.iloc[0]
     runs = _md_table(report, f"### gsk_rb03a1, {path}, torque constant, friction full, uniform 40 x 60 grid, "

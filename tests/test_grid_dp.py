@@ -6,7 +6,12 @@ The continuous optimum of the same points bounds the grid from below: on the one
 NI-like is certified optimal by `reachability` (status "optimal"), so its T is the bound. On the
 uniform 60-point reference problem the greedy-optimality condition fails: reachability re-optimises
 the greedy profile and certifies the optimum with a Lagrangian lower bound; NI-like (greedy) is NOT
-the optimum there, grid-dp beats it from M = 400 on, and the test uses the certified bound."""
+the optimum there, grid-dp beats it from M = 400 on, and the test uses the certified bound.
+
+The compiled kernel clips each range to the levels with a finite value, stops its scans early and
+computes the ranges with a copy of `_grid.action_range` without reference counting: it must equal
+the recursion written out (`plain_grid_dp`: every level of every range, `_grid.action_range`) bit
+for bit, path and value."""
 
 import itertools
 
@@ -15,7 +20,7 @@ import pytest
 
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
-from totp_bench.solvers import make_solver
+from totp_bench.solvers import grid_dp, make_solver
 from totp_bench.solvers._grid import action_range, build_mdp
 from conftest import ONE_JOINT, grid_violations
 
@@ -55,6 +60,63 @@ def test_grid_dp_equals_brute_force(points, M):
     best_T = min(execution_time(p.s, L * mdp.delta) for L in every)
     assert solve(p, levels=M).sd.sum() == pytest.approx(best_G, rel=1e-12)
     assert T(solve(p, levels=M, objective="time")) == pytest.approx(best_T, rel=1e-12)
+
+
+def plain_grid_dp(mdp, minimise_time):
+    """grid_dp_kernel's recursion as written, in Python: (level path, value)."""
+    s, delta, M, T, kT, N = mdp.s, mdp.delta, mdp.M, mdp.T, mdp.kT, mdp.s.size
+    V = np.full((N, M + 1), -np.inf)
+    nxt = np.full((N, M + 1), -1)
+    W = np.zeros(N)
+    for k in range(N - 2, kT - 1, -1):
+        W[k] = W[k + 1] + (-2.0 * (s[k + 1] - s[k]) / ((T[k] + T[k + 1]) * delta) if minimise_time else T[k] * delta)
+    for k in range(N - 2, -1, -1):
+        dk = s[k + 1] - s[k]
+        t1 = T[k + 1] if k + 1 >= kT else -1
+        for i in range(0 if k == 0 else 1, 1 if k == 0 else M + 1):
+            if k >= kT and i == T[k]:
+                V[k, i] = W[k]
+                continue
+            jlo, jhi = action_range(k, i, s, delta, M, mdp.args)
+            bv, bj = -np.inf, -1
+            hit = jlo <= t1 <= jhi
+            if hit:                                   # reaching T: valued W, first, so preferred on a tie
+                bv, bj = W[k + 1] - (2.0 * dk / ((i + t1) * delta) if minimise_time else 0.0), t1
+            for j in range(jlo, jhi + 1):
+                if hit and (j == t1 or (k >= kT and (i < T[k]) == (j > t1))):
+                    continue                          # reaches or crosses T
+                v = V[k + 1, j]
+                if minimise_time and v > -np.inf:
+                    v -= 2.0 * dk / ((i + j) * delta)
+                if v > bv:
+                    bv, bj = v, j
+            if bj >= 0:
+                V[k, i] = bv + (0.0 if minimise_time else i * delta)
+                nxt[k, i] = bj
+    L = np.zeros(N, np.int64)
+    if V[0, 0] == -np.inf:
+        return L[:0], -np.inf
+    k = 0
+    while k < N - 1 and not (k >= kT and L[k] == T[k]):
+        L[k + 1] = nxt[k, L[k]]
+        k += 1
+    L[k:] = T[k:]
+    return L, V[0, 0]
+
+
+@pytest.mark.parametrize("scenario, terminal", [
+    (dict(), "none"),                                            # the reference problem
+    (dict(discretisation="uniform", points=60), "braking"),
+    (dict(discretisation="uniform", points=60, scheme="interpolation"), "prior"),
+    (dict(discretisation="uniform", points=60, torque="constant"), "prior"),     # kT = 0: hits and crossings
+    (dict(discretisation="uniform", points=60, torque="constant"), "braking")])
+def test_grid_dp_equals_the_recursion_bit_for_bit(scenario, terminal):
+    p = build(Scenario(**scenario))
+    mdp = build_mdp(p, 100, terminal)
+    for minimise_time in (False, True):
+        L, value = grid_dp.grid_dp_kernel(mdp.s, mdp.delta, mdp.M, mdp.args, mdp.T, mdp.kT, minimise_time)
+        L_plain, value_plain = plain_grid_dp(mdp, minimise_time)
+        assert value == value_plain and np.array_equal(L, L_plain)
 
 
 def test_grid_dp_path_passes_the_grid_feasibility_test(small_problem):

@@ -15,18 +15,23 @@ from numba import njit
 
 from totp_bench.errors import SettingsError
 from totp_bench.solvers import make_solver, solver_class
-from totp_bench.solvers._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, action_range, build_mdp, hits_terminal,
-                                      is_tried, set_q, store_new, visit)
+from totp_bench.solvers._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, action_range, build_mdp, grown,
+                                      hits_terminal, is_tried, set_q, store_new, visit)
 from conftest import IAVRL_PCT_SEED0, grid_violations
 
 M = 100
 LEARNERS = ("q-learning", "iql", "iavrl")
 BUDGET = {"q-learning": 3000, "iql": 3000, "iavrl": 500_000}
 PCT_TOL = 0.05
+SMALL = {"ties": "random"}
+# On these 60 uniform points the default ties = "highest" makes the first greedy walks fast and
+# short, so (25)'s discounted penalty falls on the first actions until the start state dies: iavrl
+# never succeeds (measured, seed 0; test_highest_ties_kill_the_start_of_a_short_path). The small
+# cases run with random ties; the reference problem (527 selective points) with the defaults.
 
 
 def learn(problem, name, **settings):
-    return make_solver(name, {"levels": M, "max_episodes": BUDGET[name], **settings}).solve(problem)
+    return make_solver(name, {"levels": M, "max_episodes": BUDGET[name], **SMALL, **settings}).solve(problem)
 
 
 @pytest.fixture(scope="module")
@@ -40,13 +45,40 @@ def runs(small_problem):
 
 
 def test_iavrl_converges_to_its_pinned_share_of_the_grid_optimum(runs, grid_optimum):
-    for prior in (True, False):
-        sol = runs["iavrl", prior]
-        ex = sol.extras
-        assert sol.status == "feasible" and ex["converged"]
-        assert ex["first_success_episode"] <= ex["convergence_episode"] <= ex["episodes"] < BUDGET["iavrl"]
-    pct = 100 * runs["iavrl", True].sd.sum() / grid_optimum
+    sol = runs["iavrl", False]
+    ex = sol.extras
+    assert sol.status == "feasible" and ex["converged"] and ex["final_exploitation_feasible"]
+    assert ex["first_success_episode"] <= ex["convergence_episode"] <= ex["episodes"] < BUDGET["iavrl"]
+    pct = 100 * sol.sd.sum() / grid_optimum
     assert pct == pytest.approx(IAVRL_PCT_SEED0, abs=PCT_TOL)
+
+
+def test_a_final_exploitation_that_violates_fails_the_run_and_carries_the_best_feasible_one(small_problem,
+                                                                                            grid_optimum):
+    """The result is the policy the run ends with: iavrl with the prior and the fixed-point test
+    here never converges and ends with a greedy policy that violates (measured, seed 0), so the run
+    fails, and the best feasible exploitation is reported beside it (episode, return, levels),
+    never as the run's profile."""
+    sol = learn(small_problem, "iavrl", prior=True, convergence="fixed-point")
+    ex = sol.extras
+    assert sol.status == "failed" and sol.reason.startswith("final exploitation infeasible: it violates at s = ")
+    assert np.all(np.isnan(sol.sd)) and not ex["final_exploitation_feasible"]
+    assert f"the best feasible exploitation: G = {ex['best_exploitation_return']:.4f} at episode " \
+        f"{ex['best_exploitation_episode']}" in sol.reason
+    best = ex["best_level_path"] * ex["delta"]
+    assert best.sum() == pytest.approx(ex["best_exploitation_return"], rel=1e-12) and best.sum() <= grid_optimum + 1e-9
+    assert grid_violations(small_problem, best, M) == []
+    episodes, returns = ex["learning_curve"]
+    assert np.nanmax(returns) == pytest.approx(ex["best_exploitation_return"], rel=1e-12)
+    assert np.isnan(returns[-1]) and episodes[-1] == ex["episodes"]      # the final exploitation, recorded
+
+
+def test_highest_ties_kill_the_start_of_a_short_path(small_problem):
+    """The default ties on 60 uniform points: every episode is short, the penalty of (25) reaches
+    the first actions and the start state's actions all turn negative (measured, seed 0)."""
+    sol = make_solver("iavrl", {"levels": M, "prior": False, "max_episodes": 20_000}).solve(small_problem)
+    assert sol.status == "failed" and sol.extras["first_success_episode"] is None
+    assert sol.reason.startswith("final exploitation infeasible") and "no exploitation was feasible" in sol.reason
 
 
 @pytest.mark.parametrize("name", LEARNERS)
@@ -64,11 +96,11 @@ def test_learner_trajectory_is_grid_feasible_and_not_above_grid_dp(name, prior, 
 
 @pytest.mark.parametrize("name", LEARNERS)
 def test_learner_reports_the_paper_columns(name, runs):
-    sol = runs[name, True]
+    sol = runs[name, False]
     ex = sol.extras
     episodes, returns = ex["learning_curve"]
     assert len(episodes) == len(returns) > 0 and np.all(np.diff(episodes) >= 0)
-    assert returns[-1] == pytest.approx(sol.sd.sum(), rel=1e-12)   # the last exploitation's profile
+    assert returns[-1] == pytest.approx(sol.sd.sum(), rel=1e-12)   # the final exploitation's profile
     assert ex["episodes"] <= BUDGET[name] and ex["levels"] == M
     assert ex["converged"] == (ex["convergence_episode"] is not None)
     assert 0 < ex["q_entries"] and ex["q_bytes"] >= ex["q_entries"] * BYTES_PER_ENTRY
@@ -79,7 +111,7 @@ def test_same_seed_same_result_in_another_process(small_problem, runs):
     code = ("import numpy as np; from totp_bench.problem.scenario import Scenario, build; "
             "from totp_bench.solvers import make_solver; "
             "p = build(Scenario(discretisation='uniform', points=60)); "
-            f"s = make_solver('iql', {{'levels': {M}, 'max_episodes': {BUDGET['iql']}}}).solve(p); "
+            f"s = make_solver('iql', {{'levels': {M}, 'max_episodes': {BUDGET['iql']}, 'ties': 'random'}}).solve(p); "
             "print(repr(s.sd.tolist()), s.extras['first_success_episode'], s.extras['episodes'])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     here = runs["iql", True]
@@ -88,9 +120,9 @@ def test_same_seed_same_result_in_another_process(small_problem, runs):
 
 
 def test_different_seeds_differ(small_problem, runs):
-    other = learn(small_problem, "iavrl", seed=1)
+    other = learn(small_problem, "iavrl", prior=False, seed=1)
     assert other.status == "feasible"
-    assert not np.array_equal(other.sd, runs["iavrl", True].sd)
+    assert not np.array_equal(other.sd, runs["iavrl", False].sd)
 
 
 @pytest.mark.parametrize("terminal", ["prior", "braking"])
@@ -132,11 +164,12 @@ def test_prior_values_sit_on_actions_before_the_terminal_set(small_problem):
 
 def test_q_store_summaries_stay_exact_under_random_updates(small_problem):
     mdp = build_mdp(small_problem, M, "none")
-    grid = (mdp.s, mdp.delta, mdp.M, mdp.args)
     S, Q = store_new(small_problem.N, M, 4)
-    Q, used = visit(5, 60, grid, S, Q, 0)
+    fill = np.zeros(1, np.int64)
+    Q = grown(Q, 0, M + 1)                                       # room for one state's block
+    visit(5, 60, mdp.grid, S, Q, fill)
     r = S[5, 60]
-    assert r["w"] > 4 and used == r["w"] and Q.size >= used    # the pool grew
+    assert r["w"] > 4 and fill[0] == r["w"] and Q.size >= fill[0]
     rng = np.random.default_rng(0)
     for v in rng.choice([-2.0, -0.5, 0.0, 0.5, 1.5, 3.0], size=200):
         set_q(5, 60, int(rng.integers(r["w"])), float(v), S, Q)
@@ -159,7 +192,7 @@ def _q_entries_bound(s, delta, levels, args):
 
 def test_q_store_of_a_527_x_2000_run_stays_under_2_GB(reference_problem, runs, small_problem):
     small = build_mdp(small_problem, M, "none")
-    assert runs["iavrl", True].extras["q_entries"] <= _q_entries_bound(small.s, small.delta, M, small.args)
+    assert runs["iavrl", False].extras["q_entries"] <= _q_entries_bound(small.s, small.delta, M, small.args)
     levels = 2000
     mdp = build_mdp(reference_problem, levels, "none")
     entries = _q_entries_bound(mdp.s, mdp.delta, levels, mdp.args)
@@ -169,24 +202,24 @@ def test_q_store_of_a_527_x_2000_run_stays_under_2_GB(reference_problem, runs, s
     assert pool + summaries < 2e9, (entries, pool, summaries)
 
 
-READINGS = [("iavrl", {"convergence": "unchanged"}), ("iavrl", {"convergence": "no-better"}),
+READINGS = [("iavrl", {"convergence": "fixed-point"}), ("iavrl", {"convergence": "no-better"}),
             ("iavrl", {"epsilon_means": "greedy"}), ("iavrl", {"ties": "lowest"}), ("iavrl", {"exploit_after": "every"}),
             ("iavrl", {"exploit_learns": True}), ("iavrl", {"violation_step": "double"}),
             ("iavrl", {"success_update": "final-reward"}), ("iavrl", {"explore_among": "non-negative"}),
             ("iql", {"convergence": "no-better", "patience": 50}), ("iql", {"ties": "highest"}),
-            ("q-learning", {"prior": True, "exploit_learns": True})]
+            ("q-learning", {"prior": True, "exploit_learns": True}), ("iql", {"prior": True, "terminal_test": "states"})]
 
 
 @pytest.mark.parametrize("name, reading", READINGS)
 def test_every_reading_runs_and_stays_on_the_grid(name, reading, small_problem, grid_optimum):
     """Every reading succeeds here within 3000 episodes (measured, seed 0) and stays on the grid;
-    only iql's no-better test with patience 50 converges that soon (measured: episode 1171)."""
-    sol = make_solver(name, {"levels": M, "max_episodes": 3000, **reading}).solve(small_problem)
+    only the no-better tests converge that soon (iavrl's default, iql's with patience 50)."""
+    sol = make_solver(name, {"levels": M, "max_episodes": 3000, "prior": False, **SMALL, **reading}).solve(small_problem)
     ex = sol.extras
     assert sol.status == "feasible", sol.reason
     assert 1 <= ex["first_success_episode"] <= ex["episodes"] <= 3000
     assert grid_violations(small_problem, sol.sd, M) == [] and sol.sd.sum() <= grid_optimum + 1e-9
-    converges = (name, reading) == ("iql", {"convergence": "no-better", "patience": 50})
+    converges = {**dataclasses.asdict(solver_class(name).Settings()), **reading}["convergence"] == "no-better"
     assert ex["converged"] == converges, ex["convergence_episode"]
     if converges:
         assert ex["first_success_episode"] <= ex["convergence_episode"] <= ex["episodes"] < 3000

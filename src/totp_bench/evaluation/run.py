@@ -11,6 +11,7 @@ Computation times are counted the same way for every solver and every command (c
 
 import dataclasses
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,7 +37,10 @@ SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "g
                    "scheme", "check_rate_hz", "executable", "certified", "certify_tolerance_pct", "certify_rounds",
                    "final_points", "execution_time_uncertified", "initial_points",
                    # the one-off loading of compiled code before the timed solve (not in computation_time)
-                   "load_time"]
+                   "load_time",
+                   # learners: the best feasible exploitation seen and its episode (also on a failed "final
+                   # exploitation infeasible" row, whose status and reason flag it)
+                   "best_exploitation_return", "best_exploitation_episode"]
 
 
 @dataclass
@@ -118,19 +122,40 @@ def summary_row(problem, solver, solution, check, cert=None, initial_points=None
                                        (m.execution_time if solution.ok else "")),
         "initial_points": problem.N if initial_points is None else initial_points,
         "load_time": load_time,
+        "best_exploitation_return": _blank(ex.get("best_exploitation_return")) if rl else "",
+        "best_exploitation_episode": _blank(ex.get("best_exploitation_episode")) if rl else "",
     }
 
 
-def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, keep_samples=False) -> RunResult:
+@contextmanager
+def reporting(solver, progress):
+    """Within the block, solver.progress = progress (then as before); nothing for progress None or a
+    solver without a `progress` attribute (only the learners report their progress)."""
+    if progress is None or not hasattr(solver, "progress"):
+        yield
+        return
+    before = solver.progress
+    solver.progress = progress
+    try:
+        yield
+    finally:
+        solver.progress = before
+
+
+def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, keep_samples=False,
+        progress=None) -> RunResult:
     """Solve and check once; with certify = TOL [%], the certified refinement loop (certify.py).
-    The solver is warmed up first (warm_up: once per process)."""
+    The solver is warmed up first (warm_up: once per process). `progress`, a callable, is set as
+    the solver's `progress` (the learners call it with a dict after each chunk of episodes) for the
+    timed solve(s) only, not for the warm-up."""
     settings = dataclasses.asdict(solver.settings)
     load_time = warm_up(solver, problem)
     if certify is not None:
         n0 = problem.N
         t0 = time.perf_counter()
-        sol, problem, rep, cert = certify_loop(problem, lambda p, w: solve_safely(solver, p, w), certify, rate,
-                                               max_rounds, keep_samples)
+        with reporting(solver, progress):
+            sol, problem, rep, cert = certify_loop(problem, lambda p, w: solve_safely(solver, p, w), certify, rate,
+                                                   max_rounds, keep_samples)
         total = time.perf_counter() - t0
         # computation time = the whole loop: solve_time sums the solver's solve time of every round,
         # build_time the rest (the solvers' set-up, rebuilding the problem on new points, the checks)
@@ -145,7 +170,8 @@ def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, k
             sol.reason = cert.reason
         row = summary_row(problem, solver, sol, rep, cert, initial_points=n0, verdict_tol=certify, load_time=load_time)
         return RunResult(sol, problem, rep, settings, row, cert)
-    sol = solve_safely(solver, problem)
+    with reporting(solver, progress):
+        sol = solve_safely(solver, problem)
     rep = None
     if check and sol.ok:
         rep = check_solution(problem, sol, rate=rate, keep_samples=keep_samples)

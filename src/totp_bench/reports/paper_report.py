@@ -1,21 +1,48 @@
 """The paper's Tables 1-4 from our runs, printed beside the published numbers.
 
 Ours are means over the repeats (seeds); "converged" is the fraction of runs that converged.
-Returns are not comparable in absolute value (a different robot model), percentages are."""
+Returns are not comparable in absolute value (a different robot model), percentages are.
+Tables 1 and 3 add, for the learners (IQL, IAVRL), ours/paper ratios of the first successful
+episode, the convergence episode and the computation time: the "ours" cell over the "paper" cell.
+The tables list the grids of the runs: a grid other than the paper's (527 selective points x
+500/1000/1500/2000 levels, e.g. `reproduce --points 40 --levels 60`) keeps its rows of ours with
+"-" for the paper's columns and the ratios."""
 
 import numpy as np
 import pandas as pd
 
 from ..experiments.paper import published
+from ..problem.scenario import PAPER_POINTS
 from .markdown import header, table
 from .report import limitations
 from .tables import prepare, scenario_tables
 
 COLS = ["first_success_episode", "convergence_episode", "computation_time", "return", "execution_time"]
+LEARNERS = ("iql", "iavrl")
+NA = "-"    # no figure on one side: the paper's grid was not run, or the paper gives none
+# Table 1/3 columns: (key, label, with an ours/paper ratio column)
+MAIN_COLS = (("first_success_episode", "first success", True), ("convergence_episode", "convergence ep.", True),
+             ("computation_time", "comp. time [s]", True), ("return", "return", False),
+             ("execution_time", "exec. time [s]", False))
 
 
-def _ours(df, solver, M=None, prior=None):
+def ratio_label(label: str) -> str:
+    """'comp. time [s]' -> 'comp. time ours/paper' (a ratio has no unit)."""
+    return label.split(" [")[0] + " ours/paper"
+
+
+def ratio(ours, paper) -> str:
+    """ours / paper to 3 significant digits (0.00412, 1.13, 11.7), "-" where either side is missing."""
+    a = pd.to_numeric(pd.Series([ours, paper]), errors="coerce").to_numpy(dtype=float)
+    if not np.isfinite(a).all() or a[1] == 0:
+        return NA
+    return f"{a[0] / a[1]:.3g}"
+
+
+def _ours(df, solver, M=None, prior=None, points=None):
     sel = df[df.solver == solver]
+    if points is not None:
+        sel = sel[sel.points == points]
     if M is not None and solver != "ni-like":
         sel = sel[sel.grid_m == M]
     if prior is not None:
@@ -29,73 +56,102 @@ def _ours(df, solver, M=None, prior=None):
     return out
 
 
+def _grids(df, spec):
+    """The grids of the runs, in order, each {"label", "points", "M", "paper"}: "paper" is the
+    paper's block for that grid ({"levels", "rows"}), or None where the grid is not the paper's
+    (other points, a uniform discretisation, other levels). "rows" of a block of ours alone are
+    the paper's rows without their numbers (the solvers, and prior for Table 3)."""
+    by_levels = {b["levels"]: b for b in spec}
+    template = [{k: p[k] for k in ("solver", "prior") if k in p} for p in spec[0]["rows"]]
+    on_grid = df[df.grid_m.notna()]
+    pairs = sorted({(int(n), int(m)) for n, m in zip(on_grid.points, on_grid.grid_m) if n == n})
+    if not pairs:    # no grid run at all (e.g. only ni-like rows): the paper's grids at our points
+        pts = df.points.dropna()
+        n = int(pts.mode().iloc[0]) if len(pts) else PAPER_POINTS
+        pairs = [(n, b["levels"]) for b in spec]
+    out = []
+    for n, M in pairs:
+        rows = df[df.points == n]
+        disc = rows.discretisation.dropna().astype(str) if "discretisation" in rows else pd.Series(dtype=str)
+        paper_disc = disc.eq("selective").all()
+        paper = by_levels.get(M) if n == PAPER_POINTS and paper_disc else None
+        out.append({"label": f"{n} x {M}", "points": n, "M": M, "paper": paper,
+                    "rows": paper["rows"] if paper else template})
+    return out
+
+
 def _side(ours, paper, key):
     return ours.get(key, np.nan), paper.get(key, np.nan)
 
 
 def _main_table(df, spec, with_prior):
     rows = []
-    for block in spec:
-        M = block["levels"]
-        for p in block["rows"]:
-            o = _ours(df, p["solver"], M, p.get("prior") if with_prior else None)
-            r = {"grid": f"527 x {M}", "algorithm": p["solver"]}
+    for g in _grids(df, spec):
+        for p in g["rows"]:
+            o = _ours(df, p["solver"], g["M"], p.get("prior") if with_prior else None, g["points"])
+            learner = p["solver"] in LEARNERS
+            r = {"grid": g["label"], "algorithm": p["solver"]}
             if with_prior:
                 r["prior"] = "yes" if p["prior"] else "no"
             r["runs ok"] = o["runs"]
-            for key, label in (("first_success_episode", "first success"), ("convergence_episode", "convergence ep."),
-                               ("computation_time", "comp. time [s]"), ("return", "return"),
-                               ("execution_time", "exec. time [s]")):
+            for key, label, with_ratio in MAIN_COLS:
                 a, b = _side(o, p, key)
-                r[f"{label} ours"], r[f"{label} paper"] = a, b
+                r[f"{label} ours"] = a
+                r[f"{label} paper"] = b if g["paper"] else NA
+                if with_ratio:
+                    r[ratio_label(label)] = (ratio(a, b) if g["paper"] else NA) if learner else ""
             r["converged ours"] = o["converged"]
-            r["converged paper"] = {True: "yes", False: "no"}.get(p.get("converged"), "")
+            r["converged paper"] = {True: "yes", False: "no"}.get(p.get("converged"), "") if g["paper"] else NA
             rows.append(r)
     return pd.DataFrame(rows)
 
 
 def _pct_table(df, spec):
     rows = []
-    for block in spec:
-        M = block["levels"]
-        paper = {p["solver"]: p for p in block["rows"]}
-        ni, nigm = _ours(df, "ni-like"), _ours(df, "nigm", M)
-        for alg in ("iql", "iavrl"):
-            o, p = _ours(df, alg, M), paper[alg]
-            r = {"grid": f"527 x {M}", "algorithm": alg}
-            for ref, oref, pref in (("NI-like", ni, paper["ni-like"]), ("NIGM", nigm, paper["nigm"])):
-                r[f"return % of {ref} ours"] = 100 * o["return"] / oref["return"]
-                r[f"return % of {ref} paper"] = 100 * p["return"] / pref["return"]
-            for ref, oref, pref in (("NI-like", ni, paper["ni-like"]), ("NIGM", nigm, paper["nigm"])):
-                r[f"exec. time % of {ref} ours"] = 100 * o["execution_time"] / oref["execution_time"]
-                r[f"exec. time % of {ref} paper"] = 100 * p["execution_time"] / pref["execution_time"]
+    for g in _grids(df, spec):
+        M, n = g["M"], g["points"]
+        paper = {p["solver"]: p for p in g["paper"]["rows"]} if g["paper"] else None
+        ni, nigm = _ours(df, "ni-like", points=n), _ours(df, "nigm", M, points=n)
+        for alg in LEARNERS:
+            o = _ours(df, alg, M, points=n)
+            r = {"grid": g["label"], "algorithm": alg}
+            for what, key in (("return", "return"), ("exec. time", "execution_time")):
+                for ref, oref, pref in (("NI-like", ni, "ni-like"), ("NIGM", nigm, "nigm")):
+                    r[f"{what} % of {ref} ours"] = 100 * o[key] / oref[key]
+                    r[f"{what} % of {ref} paper"] = 100 * paper[alg][key] / paper[pref][key] if paper else NA
             rows.append(r)
     return pd.DataFrame(rows)
 
 
 def _prior_table(df, spec):
+    def imp(a, b, key, sign):
+        return sign * 100 * (a[key] - b[key]) / b[key]
     rows = []
-    for block in spec:
-        M = block["levels"]
-        paper = {(p["solver"], p["prior"]): p for p in block["rows"]}
-        for alg in ("iql", "iavrl"):
-            y, n = _ours(df, alg, M, True), _ours(df, alg, M, False)
-            py, pn = paper[(alg, True)], paper[(alg, False)]
-            def imp(a, b, key, sign):
-                return sign * 100 * (a[key] - b[key]) / b[key]
-            rows.append({"grid": f"527 x {M}", "algorithm": alg,
-                         "comp. time reduce % ours": imp(y, n, "computation_time", -1),
-                         "comp. time reduce % paper": imp(py, pn, "computation_time", -1),
-                         "return increase % ours": imp(y, n, "return", 1),
-                         "return increase % paper": imp(py, pn, "return", 1),
-                         "exec. time reduce % ours": imp(y, n, "execution_time", -1),
-                         "exec. time reduce % paper": imp(py, pn, "execution_time", -1)})
+    for g in _grids(df, spec):
+        M, n = g["M"], g["points"]
+        paper = {(p["solver"], p["prior"]): p for p in g["paper"]["rows"]} if g["paper"] else None
+        for alg in LEARNERS:
+            y, no = _ours(df, alg, M, True, n), _ours(df, alg, M, False, n)
+            r = {"grid": g["label"], "algorithm": alg}
+            for key, label, sign in (("computation_time", "comp. time reduce %", -1),
+                                     ("return", "return increase %", 1),
+                                     ("execution_time", "exec. time reduce %", -1)):
+                r[f"{label} ours"] = imp(y, no, key, sign)
+                r[f"{label} paper"] = imp(paper[(alg, True)], paper[(alg, False)], key, sign) if paper else NA
+            rows.append(r)
     return pd.DataFrame(rows)
 
 
-def _subset_levels(spec, df):
-    have = set(df.grid_m.dropna().astype(int))
-    return [b for b in spec if b["levels"] in have] or spec
+def _notes(df, spec):
+    """The lines under Table 1/3: what a ratio is, and which grids are not the paper's."""
+    lines = ['"ours/paper": the ours cell (mean over the seeds; episodes over the successful runs, '
+             'computation time over all) over the paper\'s, for IQL and IAVRL; "-" where either is missing.']
+    other = [g["label"] for g in _grids(df, spec) if not g["paper"]]
+    if other:
+        lines.append(f"Not the paper's grid ({PAPER_POINTS} selective points x "
+                     f"{'/'.join(str(b['levels']) for b in spec)} levels): {', '.join(other)}; "
+                     "its columns there are \"-\".")
+    return "\n\n".join(lines)
 
 
 def reproduce_report(frame, which="all") -> str:
@@ -107,16 +163,16 @@ def reproduce_report(frame, which="all") -> str:
     t3 = df[df.tag == "table3"]
     if want & {"table1"} and len(t1):
         parts.append("## Table 1: conservative (constant) torque limits, no prior knowledge\n\n"
-                     + table(_main_table(t1, _subset_levels(pub["table1"], t1), False)) + "\n")
+                     + table(_main_table(t1, pub["table1"], False)) + "\n\n" + _notes(t1, pub["table1"]) + "\n")
     if want & {"table1", "table2"} and len(t1):
         parts.append("## Table 2: IQL and IAVRL as % of NI-like and NIGM (conservative limits)\n\n"
-                     + table(_pct_table(t1, _subset_levels(pub["table1"], t1))) + "\n")
+                     + table(_pct_table(t1, pub["table1"])) + "\n")
     if want & {"table3"} and len(t3):
         parts.append("## Table 3: speed-dependent torque limits, with and without prior knowledge\n\n"
-                     + table(_main_table(t3, _subset_levels(pub["table3"], t3), True)) + "\n")
+                     + table(_main_table(t3, pub["table3"], True)) + "\n\n" + _notes(t3, pub["table3"]) + "\n")
     if want & {"table3", "table4"} and len(t3):
         parts.append("## Table 4: improvement by prior knowledge (speed-dependent limits)\n\n"
-                     + table(_prior_table(t3, _subset_levels(pub["table3"], t3))) + "\n")
+                     + table(_prior_table(t3, pub["table3"])) + "\n")
     parts.append("## All runs, per scenario and grid (our extra rows included)\n")
     for sub, tab in scenario_tables(frame):
         parts.append(f"### {sub}\n\n{table(tab)}\n")

@@ -4,16 +4,140 @@
 V(k, i) = best value of the rest of the trajectory from state (k, i) over the actions of section
 4.2 (eqs. 19-22, `_grid.action_range`), from V(N-1, 0) = 0 backwards: max of the return (24)
 G = sum_k sd_k, or min of the execution time T = sum_k 2 Delta_k / (sd_k + sd_{k+1}). One pass,
-N * M states, each scanning its range. With terminal = "prior" or "braking" it solves the MDP the
+N * M states, each scanning its range from the top until no lower level can win (`best_step`). With terminal = "prior" or "braking" it solves the MDP the
 learners face (reaching or crossing that terminal set ends a trajectory, which then follows it):
 the best any learner with that setting can reach. The default, "none", is the plain grid optimum."""
 
 import time
+import types
 from dataclasses import dataclass
 
-from ._grid import LEARNER_CAPABILITIES, build_mdp, grid_dp_kernel
+import numpy as np
+from numba import njit
+from numba.core.registry import CPUDispatcher
+
+from . import _grid
+from ._grid import LEARNER_CAPABILITIES, build_mdp
 from .base import Settings, Solution, Solver, failed, register, unposable
 from .settings import invalid_settings
+
+
+def without_refcounts(fn, **options):
+    """The jitted function `fn` compiled again from its Python source with numba's reference
+    counting (NRT) off, as is every jitted function it calls by a global name (recursively): the
+    same code and options (plus `options`), so the same numbers, for a function that allocates
+    nothing (one that does fails to compile: "NRT required but not enabled"). `_nrt` is a private
+    option of numba's. Not cached itself (the kernel that calls it is).
+
+    Why: each call of `_grid.action_range` increments and decrements, atomically, the reference
+    count of each of its 15 arrays (s and the 14 of `args`), and `accel_bounds_arrays` again for
+    its 11: 90 % of the 450 ns a range cost on the reference problem (this machine, 2025)."""
+    py = fn.py_func
+    env = dict(py.__globals__)
+    for name in py.__code__.co_names:
+        if isinstance(env.get(name), CPUDispatcher):
+            env[name] = without_refcounts(env[name])
+    clone = types.FunctionType(py.__code__, env, py.__name__, py.__defaults__, py.__closure__)
+    kept = {key: value for key, value in fn.targetoptions.items() if key != "nopython"}   # (njit's own)
+    return njit(**{**kept, **options}, _nrt=False)(clone)
+
+
+# inlined into `backward_pass` (numba IR, so under its flags, which are action_range's: none): a call
+# would copy the 15 array structures of its arguments each time, 40 ns
+action_range = without_refcounts(_grid.action_range, inline="always")
+
+
+@njit(cache=True, inline="always")
+def best_step(Vn, P, D, i, a, c):
+    """The lowest level j in [a, c] with the largest finite Vn[j] - D[i + j], and that value;
+    (-inf, -1) if there is none. Scans down from c and stops at the first j with
+    P[j] - D[i + j] < best: P[j] is the maximum of Vn[:j + 1] and D does not increase, so (rounding
+    being monotone) no level at or below j can reach the best, let alone beat it. On a rising Vn
+    it stops after two levels."""
+    bv, bj = -np.inf, -1
+    j = c
+    while j >= a:                        # (not range(c, a - 1, -1): numba's descending range costs 30 ns)
+        if P[j] - D[i + j] < bv:
+            break
+        v = Vn[j] - D[i + j]
+        if v >= bv and v > -np.inf:      # >=: scanning down, a tie goes to the lower level
+            bv, bj = v, j
+        j -= 1
+    return bv, bj
+
+
+@njit(cache=True, _nrt=False)   # it allocates nothing: no reference counting (see without_refcounts)
+def backward_pass(s, delta, M, args, T, kT, minimise_time, W, V, nxt, P, D):
+    """V and nxt (the best action) of every state, row by row from k = N - 2 (grid_dp_kernel).
+    Per row k+1 it finds the lowest and highest level with a finite V (the range is clipped to
+    them: -inf never wins), the prefix maxima P of V(k+1, .) and the step costs D by i + j (the
+    recursion's own expression, so the same bits; 0 for the return), for `best_step`."""
+    N = s.size
+    if minimise_time:                            # (D must not increase with i + j: best_step)
+        D[0] = np.inf                            # i = j = 0: a step that takes forever
+    for k in range(N - 2, -1, -1):
+        dk = s[k + 1] - s[k]
+        if minimise_time:
+            for n in range(1, 2 * M + 1):
+                D[n] = 2.0 * dk / (n * delta)
+        Vn = V[k + 1]
+        lowest, highest, best = M + 1, -1, -np.inf
+        for j in range(M + 1):
+            if Vn[j] > -np.inf:
+                lowest, highest = min(lowest, j), j
+            best = max(best, Vn[j])
+            P[j] = best
+        t1 = T[k + 1] if k + 1 >= kT else -1
+        for i in range(0 if k == 0 else 1, 1 if k == 0 else M + 1):   # j >= 1 inside the path
+            if k >= kT and i == T[k]:
+                V[k, i] = W[k]
+                continue
+            jlo, jhi = action_range(k, i, s, delta, M, args)
+            hit = t1 >= jlo and t1 <= jhi
+            if hit and k >= kT:                  # the steps that cross T are no actions
+                if i < T[k]:
+                    jhi = t1 - 1
+                else:
+                    jlo = t1 + 1
+            # (at k = kT - 1 the scan may include t1, valued V(kT, T_kT) = W(kT): no better than the hit)
+            bv, bj = best_step(Vn, P, D, i, max(jlo, lowest), min(jhi, highest))
+            if hit and not bv > W[k + 1] - D[i + t1]:
+                bv, bj = W[k + 1] - D[i + t1], t1
+            if bj >= 0:
+                V[k, i] = bv + (0.0 if minimise_time else i * delta)
+                nxt[k, i] = bj
+
+
+@njit(cache=True)
+def grid_dp_kernel(s, delta, M, args, T, kT, minimise_time):
+    """Exact optimum of the grid MDP with terminal set T (from kT): V(k, i) = best value of the
+    rest of the trajectory from (k, i), for max G (24) or min T (minimise_time),
+
+        V(k, i) = i delta + max V(k+1, j)                       (return)
+        V(k, i) = max [V(k+1, j) - 2 dk / ((i + j) delta)]      (minus the time)
+
+    over the levels j of the action range of (k, i) (`_grid.action_range`), the lowest j on a tie,
+    except that a step onto (k+1, T_{k+1}) is valued W(k+1) (the episode ends and follows T, W its
+    value) and preferred on a tie, and steps that cross T are no actions (`_grid.hits_terminal`);
+    states on T have V = W. Returns the level path (empty if (0, 0) cannot reach the end) and its
+    value."""
+    N = s.size
+    V = np.full((N, M + 1), -np.inf)
+    nxt = np.full((N, M + 1), -1, np.int32)
+    W = np.zeros(N)                              # value of following T from k
+    for k in range(N - 2, kT - 1, -1):
+        W[k] = W[k + 1] + (-2.0 * (s[k + 1] - s[k]) / ((T[k] + T[k + 1]) * delta) if minimise_time else T[k] * delta)
+    backward_pass(s, delta, M, args, T, kT, minimise_time, W, V, nxt, np.empty(M + 1), np.zeros(2 * M + 1))
+    L = np.zeros(N, np.int64)
+    if V[0, 0] == -np.inf:
+        return L[:0], -np.inf
+    k = 0
+    while k < N - 1 and not (k >= kT and L[k] == T[k]):
+        L[k + 1] = nxt[k, L[k]]
+        k += 1
+    L[k:] = T[k:]
+    return L, V[0, 0]
+
 
 OBJECTIVES = ("return", "time")
 TERMINALS = ("none", "prior", "braking")

@@ -1,17 +1,108 @@
 """iavrl: the improved action-value function RL of section 5.2 on the grid MDP of `_grid`.
 
 The steps of IQL (section 5.1) with two changes. The update is the multi-step action-value
-function (25): after an episode that violates at step K, every step k of it gets
+function (25) (`episode`): after an episode that violates at step K, every step k of it gets
 Q(S_k, A_k) <- R_{k+1} + rho^(K-k) R_{K+1} (rho = 0.8; R of eq. 23, R_{K+1} the penalty); after a
 successful episode every step gets Q(S_k, A_k) <- R_{k+1} (the text defines (25) for violations
-only; `success_update`). And a state is explored only while its range has untried actions. Prior
-Q values +(sd_k + sd_{k+1}) / -1.25 (sd_k + sd_{k+1}) (section 6.1). The readings of the text:
-docs/rl-readings.md."""
+only; `success_update`). And a state is explored only while its range has untried actions
+(`choose`). Prior Q values +(sd_k + sd_{k+1}) / -1.25 (sd_k + sd_{k+1}) (section 6.1). Step 9
+(`converged`): the exploitation return unchanged over a short window, or the fixed point. The
+readings of the text: docs/rl-readings.md."""
 
+from collections import namedtuple
 from dataclasses import dataclass
 
-from ._grid import EXPLORE_NONNEGATIVE, EXPLORE_UNTRIED, RULE_IAVRL, GridLearner, LearnerSettings
+from numba import njit
+
+from ._grid import (SUCCESS, TIES_RANDOM, VIOLATION, greedy, hits_terminal, pick_nonnegative, pick_untried,
+                    rng_uniform, set_q, violates, visit)
+from ._learn import (CONV_FIXED_POINT, GridLearner, LearnerSettings, exploited, explored, finished, fully_tried,
+                     next_episode, stop_converged, window_passed)
 from .base import register
+
+Hyper = namedtuple("Hyper", "rho mu p_explore ties exploit_ties explore_untried double_at_K success_bonus")
+
+
+@njit(cache=True)
+def choose(k, i, S, Q, hp, p_explore, ties, rng):
+    """Section 5.2: explore (probability p_explore) only while the state has untried actions, taking
+    a random untried one (or, explore_untried = False, any random action with Q >= 0); else greedy."""
+    if p_explore > 0.0 and S[k, i].untried > 0 and rng_uniform(rng) < p_explore:
+        a = pick_untried(k, i, S, Q, TIES_RANDOM, rng) if hp.explore_untried else pick_nonnegative(k, i, S, Q, rng)
+        if a >= 0:
+            return a
+    return greedy(k, i, S, Q, ties, rng)
+
+
+@njit(cache=True)
+def episode(g, hp, run, S, Q, explore, learn):
+    """Steps 4-7 from (0, 0) without a per-step update; at the end (25) for every step m of the
+    episode, K its last: after a violation Q(S_m, A_m) <- R_{m+1} + rho^(K-m) R_{K+1} (at m = K the
+    penalty R_{K+1} once, or twice with double_at_K); after a success Q(S_m, A_m) <- R_{m+1} (plus
+    rho^(K-m) R_{K+1} with success_bonus). Returns (outcome, K)."""
+    p = hp.p_explore if explore else 0.0
+    ties = hp.ties if explore else hp.exploit_ties
+    k, i = 0, 0
+    while True:
+        run.path[k] = i
+        a = choose(k, i, S, Q, hp, p, ties, run.rng)
+        jlo = S[k, i].lo
+        j = jlo + a
+        if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, g.T, g.kT):
+            outcome = SUCCESS
+            break
+        visit(k + 1, j, g, S, Q, run.fill)
+        if violates(k + 1, j, S, True):
+            outcome = VIOLATION
+            break
+        k, i = k + 1, j
+    if learn:
+        R = (i + j) * g.delta if outcome == SUCCESS else -hp.mu * (i + j) * g.delta
+        discounted = R                     # rho^(K-m) R_{K+1}, m from K down to 0
+        for m in range(k, -1, -1):
+            im = run.path[m]
+            jm = run.path[m + 1] if m < k else j
+            v = (im + jm) * g.delta
+            if outcome == VIOLATION:
+                v = R * (2.0 if hp.double_at_K else 1.0) if m == k else v + discounted
+            elif hp.success_bonus and m < k:
+                v += discounted
+            discounted *= hp.rho
+            set_q(m, im, jm - S[m, im].lo, v, S, Q)
+    return outcome, k
+
+
+@njit(cache=True)
+def converged(run, loop, S):
+    """Step 9: "until the return is no longer updated". CONV_FIXED_POINT: no state of the
+    (successful) exploitation has an untried action left, so IAVRL explores nowhere on it and every
+    later episode repeats it; else the return unchanged (or no better) over `patience` exploitations."""
+    if loop.convergence == CONV_FIXED_POINT:
+        r = run.rec[0]
+        return r.last >= 0 and fully_tried(run.path, r.K, S)
+    return window_passed(run, loop)
+
+
+@njit(cache=True)
+def learn_kernel(g, hp, loop, run, S, Q, n):
+    """Up to n more exploration episodes, each success followed by an exploitation (the loop of `_learn`)."""
+    for _ in range(n):
+        if not next_episode(run, loop, g, Q):
+            return
+        outcome, K = episode(g, hp, run, S, Q, True, True)
+        if explored(run, loop, outcome, K):
+            outcome, K = episode(g, hp, run, S, Q, False, loop.exploit_learns)
+            exploited(run, g, outcome, K)
+            if converged(run, loop, S):
+                stop_converged(run)
+                return
+
+
+@njit(cache=True)
+def exploit_kernel(g, hp, run, S, Q):
+    """The final policy: one exploitation (epsilon = 0) without learning."""
+    outcome, K = episode(g, hp, run, S, Q, False, False)
+    finished(run, g, outcome, K)
 
 
 @dataclass
@@ -24,8 +115,10 @@ class IAVRLSettings(LearnerSettings):
                                      # rho^(K-k) R_{K+1}
     explore_among: str = "untried"   # section 5.2: an exploration step picks an "untried" action, or any
                                      # "non-negative" one
-    convergence: str = "fixed-point"  # step 9: "fixed-point" (no untried action left on the exploitation path),
-                                      # "unchanged" or "no-better"
+    convergence: str = "no-better"   # step 9 "until the return is no longer updated": "no-better" = no exploitation has
+                                     # beaten the best return for `patience` in a row (and the latest is feasible),
+                                     # "unchanged" = the same return, "fixed-point" = no untried action on the path
+    patience: int = 50               # step 9: ... for this many exploitations in a row (0 = never converge)
 
 
 @register
@@ -33,11 +126,10 @@ class IAVRL(GridLearner):
     name = "iavrl"
     summary = "paper section 5.2: multi-step action-value function (25), explores only untried actions"
     Settings = IAVRLSettings
-    rule = RULE_IAVRL
-    convergence_tests = ("fixed-point", "unchanged", "no-better")
+    convergence_tests = ("unchanged", "no-better", "fixed-point")
+    learn_kernel = staticmethod(learn_kernel)
+    exploit_kernel = staticmethod(exploit_kernel)
 
-    def hyper(self, st):
-        return 0.0, 0.0, st.rho, st.violation_step == "double", st.success_update == "final-reward"
-
-    def explore_among(self, st):
-        return EXPLORE_UNTRIED if st.explore_among == "untried" else EXPLORE_NONNEGATIVE
+    def hyper(self, st, g):
+        return Hyper(float(st.rho), float(st.mu), self.p_explore(st), *self.ties(st), st.explore_among == "untried",
+                     st.violation_step == "double", st.success_update == "final-reward")

@@ -23,15 +23,21 @@ Same grid MDP, prior knowledge, terminal set, reward and penalty (23), exploitat
   exploitations in a row (the fixed point of iavrl needs every action of every state on the path
   tried, far beyond 500,000 episodes on 527 x 2000)."""
 
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from ._grid import (_CHOICES, CONVERGENCE, INITIAL_POOL, SUCCESS, VIOLATION, GridLearner, LearnerSettings,
-                    _profile, _set_prior, after_exploitation, greedy, hits_terminal, is_converged, is_tried,
-                    pick_untried, rng_new, rng_uniform, set_q, store_new, violates, visit, visited_states)
+from ._grid import (SUCCESS, TIES, VIOLATION, greedy, hits_terminal, is_tried, pick_untried,
+                    rng_uniform, set_q, violates, visit)
+from ._learn import (CHOICES, CONV_FIXED_POINT, GridLearner, LearnerSettings, exploited, explored, finished,
+                     fully_tried, next_episode, stop_converged, window_passed)
 from .base import register
+
+Hyper = namedtuple("Hyper", "rho mu p_explore explore_ties ties exploit_ties V tail")
+# V[k, i]: the best return-to-go observed from state (k, i) (0 = no success seen from it);
+# tail[k]: the rewards (23) along the terminal set from point k on.
 
 
 @njit(cache=True, inline="always")
@@ -59,36 +65,42 @@ def _bootstrapped(k, i, S, V, delta):
 
 
 @njit(cache=True)
-def _plus_episode(mdp, T, kT, tail, S, Q, V, used, path, p_explore, explore_ties, ties, learn, rho, mu, rng):
-    """One episode from (0, 0) (steps 4-7): an exploring step (probability p_explore, only where
-    untried actions remain) takes an untried action by `explore_ties`; otherwise, from a state
-    without an observed success, the bootstrapped action, else the greedy one (`ties`). Then, if
-    `learn`, the monotone backup of Q and V. tail[k] = the rewards (23) along the terminal set from
-    point k on. Returns the pool, its fill, the outcome (SUCCESS / VIOLATION) and K (the last step)."""
-    s, delta, M, args = mdp
+def choose(k, i, S, Q, hp, delta, p_explore, ties, rng, last_point):
+    """An exploring step (probability p_explore, only where untried actions remain) takes an
+    untried action by `explore_ties`; otherwise, from a state without an observed success, the
+    bootstrapped action, else the greedy one (`ties`)."""
+    if S[k, i].untried > 0 and p_explore > 0.0 and rng_uniform(rng) < p_explore:
+        return pick_untried(k, i, S, Q, hp.explore_ties, rng)
+    a = _bootstrapped(k, i, S, hp.V, delta) if hp.V[k, i] == 0.0 and not last_point else -1
+    return a if a >= 0 else greedy(k, i, S, Q, ties, rng)
+
+
+@njit(cache=True)
+def episode(g, hp, run, S, Q, explore, learn):
+    """One episode from (0, 0) (steps 4-7), then, if `learn`, the monotone backup of Q and V: after
+    a success every step gets max(Q, its return-to-go); after a violation at K, Q(S_K, A_K) <- the
+    penalty R_{K+1} and each earlier step max(Q, R_{k+1} + rho^(K-k) R_{K+1}). Returns (outcome, K)."""
+    p = hp.p_explore if explore else 0.0
+    ties = hp.ties if explore else hp.exploit_ties
+    path, delta = run.path, g.delta
     k, i, j, a = 0, 0, 0, 0
     while True:
         path[k] = i
-        if S[k, i].untried > 0 and p_explore > 0.0 and rng_uniform(rng) < p_explore:
-            a = pick_untried(k, i, S, Q, explore_ties, rng)
-        else:
-            a = _bootstrapped(k, i, S, V, delta) if V[k, i] == 0.0 and k + 2 < s.size else -1
-            if a < 0:
-                a = greedy(k, i, S, Q, ties, rng)
+        a = choose(k, i, S, Q, hp, delta, p, ties, run.rng, k + 2 >= g.s.size)
         jlo = S[k, i].lo
         j = jlo + a
-        if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, T, kT):
+        if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, g.T, g.kT):
             outcome = SUCCESS
             break
-        if S[k + 1, j].off < 0:
-            Q, used = visit(k + 1, j, mdp, S, Q, used)
+        visit(k + 1, j, g, S, Q, run.fill)
         if violates(k + 1, j, S, True):
             outcome = VIOLATION
             break
         k, i = k + 1, j
     if learn:
+        V = hp.V
         if outcome == SUCCESS:
-            togo = (i + j) * delta + tail[k + 1]
+            togo = (i + j) * delta + hp.tail[k + 1]
             _raise_q(k, i, a, togo, S, Q)
             V[k, i] = max(V[k, i], togo)
             for m in range(k - 1, -1, -1):
@@ -96,71 +108,46 @@ def _plus_episode(mdp, T, kT, tail, S, Q, V, used, path, p_explore, explore_ties
                 _raise_q(m, path[m], path[m + 1] - S[m, path[m]].lo, togo, S, Q)
                 V[m, path[m]] = max(V[m, path[m]], togo)
         else:
-            R = -mu * (i + j) * delta
+            R = -hp.mu * (i + j) * delta
             set_q(k, i, a, R, S, Q)
             discounted = R
             for m in range(k - 1, -1, -1):
-                discounted *= rho
+                discounted *= hp.rho
                 im, jm = path[m], path[m + 1]
                 _raise_q(m, im, jm - S[m, im].lo, (im + jm) * delta + discounted, S, Q)
-    return Q, used, outcome, k
+    return outcome, k
 
 
 @njit(cache=True)
-def plus_learn_kernel(mdp, T, kT, prior, reward_factor, penalty_factor, p_explore, explore_ties, ties, rho, mu,
-                      conv_rule, patience, max_episodes, seed, capacity):
-    """Steps 4-9 of `_grid.learn_kernel` with `_plus_episode`: after each successful exploration
-    an exploitation (epsilon = 0, no learning) whose return is recorded; converged by conv_rule
-    (CONV_NO_BETTER, CONV_UNCHANGED or CONV_FIXED_POINT, as in `learn_kernel`; the convergence
-    episode is the one whose exploitation gave the final or best return). Returns what
-    `learn_kernel` returns."""
-    s, delta, M, args = mdp
-    N = s.size
-    rng = rng_new(seed)
-    S, Q = store_new(N, M, capacity)
-    Q, used = visit(0, 0, mdp, S, Q, 0)
-    Q, used = _set_prior(mdp, S, Q, used, prior, reward_factor, penalty_factor)
-    tail = np.zeros(N + 1)
-    for k in range(N - 2, kT - 1, -1):
-        tail[k] = tail[k + 1] + (T[k] + T[k + 1]) * delta
-    V = np.zeros((N, M + 1))
-    path = np.zeros(N, np.int64)
-    levels = np.zeros(N, np.int64)
-    trial = np.zeros(N, np.int64)
-    curve_ep = np.zeros(max_episodes, np.int64)
-    curve_ret = np.zeros(max_episodes, np.int64)
-    n_curve, first, conv, have, same, last, best, run_start = 0, -1, -1, False, 0, -2, -1, 0
-    if kT == 0:
-        levels[:] = T
-        return levels, True, 1, 1, 1, curve_ep[:0], curve_ret[:0], used, Q.size, 1
-    if violates(0, 0, S, True):
-        return levels, False, -1, -1, 0, curve_ep[:0], curve_ret[:0], used, Q.size, 1
-    ep = 0
-    while ep < max_episodes:
-        ep += 1
-        Q, used, outcome, K = _plus_episode(mdp, T, kT, tail, S, Q, V, used, path, p_explore, explore_ties, ties,
-                                            True, rho, mu, rng)
-        if outcome != SUCCESS:
-            continue
-        if first < 0:
-            first = ep
-        if not have:
-            _profile(path, K, T, levels)
-        Q, used, outcome, K = _plus_episode(mdp, T, kT, tail, S, Q, V, used, path, 0.0, explore_ties, ties,
-                                            False, rho, mu, rng)
-        ret = _profile(path, K, T, trial) if outcome == SUCCESS else -1
-        curve_ep[n_curve] = ep
-        curve_ret[n_curve] = ret
-        n_curve += 1
-        best, same, run_start, last = after_exploitation(conv_rule, ep, ret, best, same, run_start, last)
-        if ret >= 0:
-            levels[:] = trial
-            have = True
-        if is_converged(conv_rule, ret, path, K, S, have, patience, same):
-            conv = run_start
-            break
-    return (levels, have or first > 0, first, conv, ep, curve_ep[:n_curve], curve_ret[:n_curve], used, Q.size,
-            visited_states(S))
+def converged(run, loop, S):
+    """Step 9: by default no exploitation has beaten the best return for `patience` exploitations;
+    or the return unchanged, or iavrl's fixed point."""
+    if loop.convergence == CONV_FIXED_POINT:
+        r = run.rec[0]
+        return r.last >= 0 and fully_tried(run.path, r.K, S)
+    return window_passed(run, loop)
+
+
+@njit(cache=True)
+def learn_kernel(g, hp, loop, run, S, Q, n):
+    """Up to n more exploration episodes, each success followed by an exploitation (the loop of `_learn`)."""
+    for _ in range(n):
+        if not next_episode(run, loop, g, Q):
+            return
+        outcome, K = episode(g, hp, run, S, Q, True, True)
+        if explored(run, loop, outcome, K):
+            outcome, K = episode(g, hp, run, S, Q, False, False)
+            exploited(run, g, outcome, K)
+            if converged(run, loop, S):
+                stop_converged(run)
+                return
+
+
+@njit(cache=True)
+def exploit_kernel(g, hp, run, S, Q):
+    """The final policy: one exploitation (epsilon = 0) without learning."""
+    outcome, K = episode(g, hp, run, S, Q, False, False)
+    finished(run, g, outcome, K)
 
 
 @dataclass
@@ -170,6 +157,8 @@ class IAVRLPlusSettings(LearnerSettings):
     rho: float = 0.8                 # discount factor of (25) for the steps before a violation (section 6.1)
     prior_reward: float = 1.0        # prior Q = +(sd_k + sd_{k+1}) within constraints (section 6.1)
     prior_penalty: float = 1.25      # prior Q = -1.25 (sd_k + sd_{k+1}) out of constraints (section 6.1)
+    ties: str = "random"             # greedy ties among untried actions in the learning episodes: "random" (the
+                                     # exploitation takes the lowest), "lowest", "highest"
     explore_pick: str = "highest"    # the untried action an exploring step takes: "highest" (the fastest), "random",
                                      # "lowest"
     convergence: str = "no-better"   # step 9: "no-better" (no new best return), "unchanged" (same return),
@@ -184,13 +173,16 @@ class IAVRLPlus(GridLearner):
     summary = "iavrl with a monotone (max) backup of the return-to-go and optimistic exploration (not the paper's)"
     Settings = IAVRLPlusSettings
     convergence_tests = ("no-better", "unchanged", "fixed-point")
-    setting_choices = {"explore_pick": _CHOICES["ties"]}
+    setting_choices = {"explore_pick": CHOICES["ties"]}
+    learn_kernel = staticmethod(learn_kernel)
+    exploit_kernel = staticmethod(exploit_kernel)
 
-    def learn(self, st, mdp, p_explore):
-        """GridLearner's solve with `plus_learn_kernel` in place of `learn_kernel`."""
-        return plus_learn_kernel((mdp.s, mdp.delta, mdp.M, mdp.args), mdp.T, mdp.kT,
-                                 (mdp.prior_k, mdp.prior_i, mdp.prior_j, mdp.prior_sign),
-                                 float(st.prior_reward), float(st.prior_penalty), p_explore,
-                                 _CHOICES["ties"].index(st.explore_pick), _CHOICES["ties"].index(st.ties), float(st.rho),
-                                 float(st.mu), CONVERGENCE[st.convergence], int(st.patience),
-                                 int(st.max_episodes), int(st.seed), INITIAL_POOL)
+    def loop(self, st):
+        return super().loop(st)._replace(exploit_every=False, exploit_learns=False)
+
+    def hyper(self, st, g):
+        tail = np.zeros(g.s.size + 1)
+        for k in range(g.s.size - 2, g.kT - 1, -1):
+            tail[k] = tail[k + 1] + (g.T[k] + g.T[k + 1]) * g.delta
+        return Hyper(float(st.rho), float(st.mu), self.p_explore(st), TIES.index(st.explore_pick), *self.ties(st),
+                     np.zeros((g.s.size, g.M + 1)), tail)

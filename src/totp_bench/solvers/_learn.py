@@ -1,0 +1,355 @@
+"""The learning loop shared by the grid learners (q-learning, iql, iavrl, iavrl-plus): steps 4-9
+of section 5.1 around each algorithm's own episode, and the solver face that runs it.
+
+An algorithm file (q_learning.py, iql.py, iavrl.py, iavrl_plus.py) holds its action choice (step
+5), its update ((15) or (25)), its episode (steps 4-7) and its step-9 test, and a `learn` kernel of
+a few lines that calls them in the order below; the bookkeeping shared by all four is here:
+
+    for each exploration episode (step 4, up to max_episodes):
+        outcome = episode(explore)                 # steps 5-7 and the update
+        if exploit_now(outcome):                   # step 6 -> step 8 (or after every episode)
+            outcome = episode(epsilon = 0)         # step 8: the greedy policy, deterministic
+            ret = exploited(outcome)               # its return (24), -1 if it violates
+            if converged(ret): stop                # step 9, the algorithm's own test
+
+The kernel runs in chunks of episodes (`GridLearner.learn`), so that a run can report its
+progress and the Q pool can grow between chunks; a run's result does not depend on the chunk
+sizes. When the loop ends, one more exploitation of the final Q is the run's result ("the policy
+it ends with"): if it violates, the run has failed ("final exploitation infeasible"), and the best
+feasible exploitation seen is reported beside it, flagged, with its episode."""
+
+import dataclasses
+import time
+from collections import namedtuple
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, INITIAL_POOL, LEARNER_CAPABILITIES, SUCCESS, TERMINAL_TESTS,
+                    TIES, TIES_LOWEST, TIES_RANDOM, build_mdp, grown, headroom, pair_ok, profile, rng_new, set_prior,
+                    store_new, violates, visit, visited_states)
+from .base import Settings, Solution, Solver, failed, unposable
+from .settings import invalid_settings
+
+CONV_UNCHANGED, CONV_NO_BETTER, CONV_FIXED_POINT = 0, 1, 2
+CONVERGENCE = {"unchanged": CONV_UNCHANGED, "no-better": CONV_NO_BETTER, "fixed-point": CONV_FIXED_POINT}
+# why a run stopped (RUN.stop)
+RUNNING, CONVERGED, MAX_EPISODES, POOL_FULL, START_TERMINAL, START_VIOLATES = 0, 1, 2, 3, 4, 5
+
+Loop = namedtuple("Loop", "exploit_every exploit_learns convergence patience max_episodes negative_counts")
+# The loop's settings: exploit after every episode (else after each success), whether the
+# exploitation learns, the step-9 test (CONV_*) and its patience, the episode budget, and whether
+# "every action negative" makes a state violate (iql, iavrl; not q-learning).
+
+RUN = np.dtype([(name, np.int64) for name in (
+    "episode",       # exploration episodes run
+    "stop",          # RUNNING or why the loop stopped
+    "first",         # first successful exploration episode, -1 = none yet
+    "K",             # last step of the latest episode or exploitation (its outcome in `outcome`)
+    "outcome",       # SUCCESS / VIOLATION of the latest episode
+    "last",          # return of the latest exploitation, -1 = it violated, -2 = none yet
+    "same",          # exploitations in a row without change (unchanged) or without a new best (no-better)
+    "run_start",     # episode of the exploitation that began that run: the convergence episode
+    "best",          # best feasible exploitation return, -1 = none
+    "best_episode",  # its episode
+    "since_best",    # exploitations since the first one with the best return
+    "n_curve",       # exploitations recorded
+    "steps",         # steps taken by all episodes, exploitations included
+)])
+
+Run = namedtuple("Run", "rec fill path trial levels best_levels curve_ep curve_ret rng")
+# The state of a run between chunks: the RUN record (rec[0]), the latest episode's levels (path),
+# the levels of the latest feasible exploitation (levels) and of the best one (best_levels), the
+# learning curve (exploration episode, exploitation return in levels or -1), the random stream;
+# fill[0] = the values used in the Q pool.
+
+
+def new_run(N, max_episodes, seed):
+    rec = np.zeros(1, RUN)
+    for f, v in (("first", -1), ("last", -2), ("best", -1), ("best_episode", -1)):
+        rec[0][f] = v
+    return Run(rec, np.zeros(1, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64),
+               np.zeros(max_episodes + 1, np.int64), np.zeros(max_episodes + 1, np.int64), rng_new(seed))
+
+
+# --- the bookkeeping of steps 4, 6, 8 and 9 (numba) -------------------------------------------
+@njit(cache=True)
+def next_episode(run, loop, g, Q):
+    """Step 4: may another exploration episode start? No when the budget is spent or when the pool
+    lacks the headroom of one exploration and its exploitation (the driver grows it)."""
+    r = run.rec[0]
+    if r.stop != RUNNING:
+        return False
+    if r.episode >= loop.max_episodes:
+        r.stop = MAX_EPISODES
+        return False
+    if Q.size - run.fill[0] < 2 * g.s.size * (g.M + 1):
+        r.stop = POOL_FULL
+        return False
+    r.episode += 1
+    return True
+
+
+@njit(cache=True)
+def explored(run, loop, outcome, K):
+    """After an exploration episode: record it; True if the exploitation of step 8 follows (after a
+    success, step 6, or after every episode)."""
+    r = run.rec[0]
+    r.outcome, r.K = outcome, K
+    r.steps += K + 1
+    if outcome == SUCCESS and r.first < 0:
+        r.first = r.episode
+    return outcome == SUCCESS or loop.exploit_every
+
+
+@njit(cache=True)
+def exploited(run, g, outcome, K):
+    """After the exploitation of step 8: its return (24) in levels (-1 if it violated) on the
+    learning curve, the latest and best feasible profiles, and the runs of step 9: `same` counts
+    the exploitations in a row with the same return (as `last`), `run_start` where that run began."""
+    r = run.rec[0]
+    r.outcome, r.K = outcome, K
+    r.steps += K + 1
+    ret = profile(run.path, K, g.T, run.trial) if outcome == SUCCESS else -1
+    run.curve_ep[r.n_curve] = r.episode
+    run.curve_ret[r.n_curve] = ret
+    r.n_curve += 1
+    if ret >= 0:
+        run.levels[:] = run.trial
+        if ret > r.best:
+            r.best, r.best_episode, r.since_best = ret, r.episode, -1
+            run.best_levels[:] = run.trial
+    r.since_best += 1
+    if ret >= 0 and ret == r.last:
+        r.same += 1
+    else:
+        r.same, r.run_start = 0, r.episode
+    r.last = ret
+    return ret
+
+
+@njit(cache=True)
+def window_passed(run, loop):
+    """Step 9, "until the return is no longer updated", over a window of `patience` exploitations:
+    CONV_UNCHANGED, the feasible return has not changed for `patience` exploitations in a row;
+    CONV_NO_BETTER, no exploitation has beaten the best return for `patience` exploitations and the
+    latest one is feasible (so the policy the run ends with is; the convergence episode is the best
+    one's)."""
+    r = run.rec[0]
+    if loop.patience <= 0 or r.best < 0:
+        return False
+    if loop.convergence == CONV_NO_BETTER:
+        if r.since_best >= loop.patience and r.last >= 0:
+            r.run_start = r.best_episode
+            return True
+        return False
+    return r.same >= loop.patience
+
+
+@njit(cache=True)
+def finished(run, g, outcome, K):
+    """After the final exploitation (the policy the run ends with): its outcome and, if it is
+    feasible, its profile as the run's result; a point of the learning curve at the last episode."""
+    r = run.rec[0]
+    r.outcome, r.K = outcome, K
+    r.steps += K + 1
+    ret = profile(run.path, K, g.T, run.trial) if outcome == SUCCESS else -1
+    if r.n_curve == 0 or run.curve_ep[r.n_curve - 1] != r.episode:
+        run.curve_ep[r.n_curve] = r.episode
+        run.curve_ret[r.n_curve] = ret
+        r.n_curve += 1
+    if ret >= 0:
+        run.levels[:] = run.trial
+        if ret > r.best:
+            r.best, r.best_episode = ret, r.episode
+            run.best_levels[:] = run.trial
+
+
+@njit(cache=True)
+def stop_converged(run):
+    run.rec[0].stop = CONVERGED
+
+
+@njit(cache=True)
+def begin(run, loop, g, S, Q, prior, reward_factor, penalty_factor):
+    """Before the first episode: the start state and the prior knowledge (section 6.1). Stops the
+    run at once when the start state is terminal (the whole trajectory is the terminal set) or
+    violates."""
+    r = run.rec[0]
+    visit(0, 0, g, S, Q, run.fill)
+    set_prior(g, S, Q, run.fill, prior, reward_factor, penalty_factor)
+    if g.kT == 0:
+        run.levels[:] = g.T
+        run.best_levels[:] = g.T
+        r.first, r.run_start, r.best, r.best_episode, r.last = 1, 1, np.sum(g.T), 1, np.sum(g.T)
+        r.stop = START_TERMINAL
+    elif violates(0, 0, S, loop.negative_counts):
+        r.stop = START_VIOLATES
+
+
+@njit(cache=True)
+def fully_tried(path, K, S):
+    """No state of path[0..K] has an untried action left (IAVRL's fixed point, step 9)."""
+    for m in range(K + 1):
+        if S[m, path[m]].untried > 0:
+            return False
+    return True
+
+
+# --- the solver face ----------------------------------------------------------------------------
+@dataclass
+class LearnerSettings(Settings):
+    """Settings every grid learner has; the paper's values (section 6.1) as defaults. The readings
+    of the text and their measured effects: docs/rl-readings.md."""
+    levels: int = 2000               # M, sd levels (section 4.12; the paper's grids 500, 1000, 1500, 2000)
+    prior: bool = True               # step 3: prior knowledge (NIGM under constant torque) and its terminal set;
+                                     # false = NIGM's braking curve
+    terminal_test: str = "actions"   # step 3 "the last part that does not violate constraints": "actions" = every
+                                     # step of it is an action (a snapped success stays feasible), "states" = every
+                                     # state has a non-empty u-interval (the text read literally)
+    max_episodes: int = 500_000      # section 6.1
+    epsilon: float = 0.4             # "greed factor" of epsilon-greedy (section 6.1)
+    epsilon_means: str = "explore"   # reading of 0.4: "explore" = P(random action), "greedy" = P(greedy action)
+    ties: str = "highest"            # argmax ties among untried (Q = 0) actions: "highest" (the fastest), "lowest",
+                                     # "random" (the exploration episodes draw; the exploitation takes the lowest)
+    mu: float = 1.25                 # penalty factor of (23) (section 6.1)
+    prior_reward: float = 25.0       # prior Q = +25 (sd_k + sd_{k+1}) within constraints (section 6.1)
+    prior_penalty: float = 25.0      # prior Q = -25 (sd_k + sd_{k+1}) out of constraints (section 6.1)
+    exploit_after: str = "success"   # step 8: exploitation after each "success"ful exploration (step 6), or after
+                                     # "every" episode
+    exploit_learns: bool = False     # whether the epsilon = 0 exploitation of step 8 also updates Q
+    convergence: str = "unchanged"   # step 9 "return no longer updated": "unchanged" (the same return) or "no-better"
+                                     # (no new best)
+    patience: int = 1000             # step 9: ... for this many exploitations in a row (0 = never converge)
+
+
+CHOICES = {"epsilon_means": ("explore", "greedy"), "ties": TIES, "terminal_test": TERMINAL_TESTS,
+           "exploit_after": ("success", "every"), "explore_among": ("untried", "non-negative"),
+           "violation_step": ("penalty", "double"), "success_update": ("reward", "final-reward")}
+
+CHUNK_SECONDS = 0.25   # a chunk of episodes runs about this long between two progress reports
+
+
+class GridLearner(Solver):
+    """A registered learner sets name, summary, Settings, its numba kernels `learn_kernel(g, hp,
+    loop, run, S, Q, n)` (up to n more exploration episodes) and `exploit_kernel(g, hp, run, S, Q)`
+    (one exploitation, no learning), `hyper(st, g)` (its kernel's named tuple of settings) and
+    `convergence_tests`. `progress`, if set, is called after each chunk with a dict (episodes,
+    max_episodes, seconds, first_success, best_return)."""
+    convergence_tests = ("unchanged", "no-better")
+    capabilities = LEARNER_CAPABILITIES
+    negative_counts = True             # step 7: "every action negative" violates (not in q-learning)
+    progress = None
+
+    @classmethod
+    def choices(cls) -> dict:
+        names = {f.name for f in dataclasses.fields(cls.Settings)}
+        return {**{k: v for k, v in CHOICES.items() if k in names}, "convergence": cls.convergence_tests,
+                **cls.setting_choices}
+
+    @staticmethod
+    def p_explore(st) -> float:
+        return st.epsilon if st.epsilon_means == "explore" else 1.0 - st.epsilon
+
+    @staticmethod
+    def ties(st) -> tuple:
+        """(ties of the exploration episodes' greedy steps, ties of the exploitation): the
+        exploitation draws no random number, so "random" exploits with the lowest level."""
+        t = TIES.index(st.ties)
+        return t, TIES_LOWEST if t == TIES_RANDOM else t
+
+    def solve(self, problem) -> Solution:
+        st = self.settings
+        bad = invalid_settings(self, problem)
+        if bad is not None:
+            return bad
+        t0 = time.perf_counter()
+        bad = unposable(self.name, problem)   # computes the MVC, counted in the build time
+        if bad is not None:
+            return bad
+        try:
+            mdp = build_mdp(problem, int(st.levels), "prior" if st.prior else "braking", st.terminal_test)
+        except ValueError as exc:
+            return failed(self.name, problem, "failed", str(exc), build_time=time.perf_counter() - t0)
+        t1 = time.perf_counter()
+        run, Q, S = self.learn(st, mdp)
+        t2 = time.perf_counter()
+        return self._solution(problem, mdp, run, Q, S, t1 - t0, t2 - t1)
+
+    def loop(self, st) -> Loop:
+        return Loop(st.exploit_after == "every", bool(st.exploit_learns), CONVERGENCE[st.convergence],
+                    int(st.patience), int(st.max_episodes), self.negative_counts)
+
+    def learn(self, st, mdp):
+        """Steps 4-9 in chunks of the compiled kernel, then the final exploitation. Returns the run,
+        the Q pool and the state records."""
+        g, loop = mdp.grid, self.loop(st)
+        hp = self.hyper(st, g)
+        N, M = g.s.size, g.M
+        run = new_run(N, loop.max_episodes, st.seed)
+        S, Q = store_new(N, M, max(INITIAL_POOL, 2 * headroom(N, M)))
+        begin(run, loop, g, S, Q, mdp.prior, float(st.prior_reward), float(st.prior_penalty))
+        rec, chunk, t0 = run.rec[0], 64, time.perf_counter()
+        while rec["stop"] in (0, POOL_FULL):
+            rec["stop"] = RUNNING
+            Q = grown(Q, int(run.fill[0]), 2 * headroom(N, M))
+            ta = time.perf_counter()
+            e0 = int(rec["episode"])
+            self.learn_kernel(g, hp, loop, run, S, Q, chunk)
+            dt, de = time.perf_counter() - ta, int(rec["episode"]) - e0
+            if de:                              # aim at CHUNK_SECONDS a chunk (episodes slow down as they succeed)
+                chunk = int(min(4 * chunk, max(16, de * CHUNK_SECONDS / max(dt, 1e-4))))
+            if self.progress is not None:
+                self.progress(self._progress(rec, loop, mdp, time.perf_counter() - t0))
+        if rec["stop"] in (CONVERGED, MAX_EPISODES):
+            Q = grown(Q, int(run.fill[0]), 2 * headroom(N, M))
+            self.exploit_kernel(g, hp, run, S, Q)    # the final policy (run.rec.outcome, .K, run.levels)
+        return run, Q, S
+
+    @staticmethod
+    def _progress(rec, loop, mdp, seconds) -> dict:
+        return {"episodes": int(rec["episode"]), "max_episodes": loop.max_episodes, "seconds": seconds,
+                "first_success": int(rec["first"]) if rec["first"] > 0 else None,
+                "best_return": float(rec["best"] * mdp.delta) if rec["best"] >= 0 else None}
+
+    def _solution(self, problem, mdp, run, Q, S, build_time, solve_time):
+        rec = run.rec[0]
+        M, N, n = mdp.M, problem.N, int(rec["n_curve"])
+        stop = int(rec["stop"])
+        cret = run.curve_ret[:n]
+        final_ok = stop == START_TERMINAL or (stop in (CONVERGED, MAX_EPISODES) and rec["outcome"] == SUCCESS)
+        converged = stop in (CONVERGED, START_TERMINAL)
+        best = int(rec["best"])
+        extras = {**mdp.info,
+                  "first_success_episode": int(rec["first"]) if rec["first"] > 0 else None,
+                  "converged": converged, "convergence_episode": int(rec["run_start"]) if converged else None,
+                  "episodes": int(rec["episode"]), "steps": int(rec["steps"]),
+                  "learning_curve": (run.curve_ep[:n].copy(), np.where(cret >= 0, cret * mdp.delta, np.nan)),
+                  "final_exploitation_feasible": bool(final_ok),
+                  "best_exploitation_return": best * mdp.delta if best >= 0 else None,
+                  "best_exploitation_episode": int(rec["best_episode"]) if best >= 0 else None,
+                  "q_entries": int(run.fill[0]), "states_visited": int(visited_states(S)),
+                  "q_bytes": int(Q.size) * BYTES_PER_ENTRY, "summary_bytes": N * (M + 1) * BYTES_PER_STATE}
+        if best >= 0:
+            extras["best_level_path"] = run.best_levels.copy()
+        times = {"build_time": build_time, "solve_time": solve_time, "extras": extras}
+        if stop == START_VIOLATES:
+            return failed(self.name, problem, "failed", "the start state (0, 0) violates (step 7)", **times)
+        if not final_ok:
+            where = int(rec["K"]) + 1
+            seen = (f"the best feasible exploitation: G = {best * mdp.delta:.4f} at episode {int(rec['best_episode'])}"
+                    if best >= 0 else "no exploitation was feasible")
+            return failed(self.name, problem, "failed", f"final exploitation infeasible: it violates at s = "
+                          f"{problem.s[min(where, N - 1)]:.6f} (point {where}) after {int(rec['episode'])} episodes; "
+                          f"{seen}", **times)
+        levels = run.levels.copy()
+        extras["level_path"] = levels
+        status, reason = "feasible", ""
+        ok, _ = pair_ok(levels, mdp.s, mdp.delta, M, mdp.args)
+        if not ok.all():      # possible only with terminal_test = "states": its terminal set holds such steps
+            k = int(np.argmin(ok))
+            status, reason = "failed", (f"{int(np.sum(~ok))} steps of the profile are not actions of the grid MDP, the "
+                                        f"first at s = {problem.s[k]:.6f} (point {k}): it violates the limits there")
+        return Solution(self.name, problem.s.copy(), levels * mdp.delta, status, reason=reason,
+                        build_time=build_time, solve_time=solve_time, exact=True, extras=extras)
