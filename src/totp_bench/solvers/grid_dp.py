@@ -39,7 +39,10 @@ def without_refcounts(fn, **options):
             env[name] = without_refcounts(env[name])
     clone = types.FunctionType(py.__code__, env, py.__name__, py.__defaults__, py.__closure__)
     kept = {key: value for key, value in fn.targetoptions.items() if key != "nopython"}   # (njit's own)
-    return njit(**{**kept, **options}, _nrt=False)(clone)
+    try:
+        return njit(**{**kept, **options}, _nrt=False)(clone)
+    except (TypeError, KeyError, ValueError):   # a numba without the private option: the plain function
+        return njit(**{**kept, **options})(clone)
 
 
 # inlined into `backward_pass` (numba IR, so under its flags, which are action_range's: none): a call
