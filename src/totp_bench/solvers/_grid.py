@@ -1,4 +1,5 @@
-"""The N x M grid MDP shared by the grid learners (q-learning, iql, iavrl) and grid-dp.
+"""The N x M grid MDP shared by the grid learners (q-learning, iql, iavrl, iavrl-plus) and grid-dp:
+action range, terminal set, prior knowledge, Q store, random numbers (the learning loop: _learn.py).
 
 Grid (paper section 4.12): sd levels i * delta, i = 0..M, delta = max_k(velocity-limit sd) / M
 (`grid_delta`, the same grid as NIGM). A state is (k, i); an action is the level j of the next
@@ -14,7 +15,8 @@ negative Q value". Reward and penalty (23): R = sd_k + sd_{k+1} or -mu (sd_k + s
 
 Terminal set (section 5.1 step 3): a FOLLOWABLE suffix T_kT..T_{N-1} (T_{N-1} = 0) of a grid
 trajectory: each T_{k+1} lies in the action range of (k, T_k). With prior knowledge it is the last
-feasible part of the NIGM trajectory under constant torque limits checked under the active limits;
+feasible part of the NIGM trajectory under constant torque limits checked under the active limits
+(terminal_test "actions"; "states", the step-3 text read literally, needs only its states feasible);
 without, the final braking curve of NIGM under the active limits. A step (k, i) -> (k+1, j)
 reaches it when j = T_{k+1}; it crosses it when (k, i) and (k+1, j) lie on opposite sides of
 T_k, T_{k+1} (k >= kT). Either ends the episode successfully, provided T_{k+1} is itself inside
@@ -22,8 +24,8 @@ the range of (k, i): the episode's trajectory is then (k, i), (k+1, T_{k+1}), ..
 feasible on the grid by construction (methods.md section 8, first pitfall).
 
 Q store (methods.md section 8, pitfalls 3-4): states are allocated on first visit; each owns a
-contiguous block of float32 values, one per action of its range, in a pool that grows by half
-(never a dense N x M x M table). Per-state summaries kept up to date by `set_q`: the best tried
+contiguous block of float32 values, one per action of its range, in a pool that the learning loop
+grows by half between chunks of episodes (`grown`, `headroom`; never a dense N x M x M table). Per-state summaries kept up to date by `set_q`: the best tried
 action and its value, and the number of untried actions (a value of 0 = untried, Algorithm 1)."""
 
 import math
