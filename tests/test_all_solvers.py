@@ -121,20 +121,23 @@ def puma_corners():
 @pytest.mark.parametrize("case", ["small_problem", "puma_corners"])
 def test_no_solver_claims_optimal_above_another_feasible_T(case, request):
     """Every registered solver on two problems where the greedy-optimality condition fails: no
-    "optimal" T is above another solver's feasible T on the same problem by more than 1e-7
-    (grid solvers are compared among themselves: their problem is the N x M grid)."""
+    "optimal" T is above another solver's feasible T on the same problem by more than 1e-7. Grid
+    solvers are compared among themselves on their own objective: grid-dp's default optimum is the
+    max return (24) of the N x M grid, so no grid solver's return may exceed it (a learner may
+    well end with a lower T than the max-return path: T is not what it maximises)."""
     problem = request.getfixturevalue(case)
     by_kind = {True: {}, False: {}}
     for name in sorted(REGISTRY):
         sol = solve_safely(quick_solver(name), problem)
         if sol.ok:
-            by_kind[REGISTRY[name].capabilities.grid][name] = (sol.status, execution_time(sol.s, sol.sd))
+            value = -float(np.sum(sol.sd)) if REGISTRY[name].capabilities.grid else execution_time(sol.s, sol.sd)
+            by_kind[REGISTRY[name].capabilities.grid][name] = (sol.status, value)
     assert "reachability" in by_kind[False] and "grid-dp" in by_kind[True]
     for group in by_kind.values():
-        best = min(T for _, T in group.values())
-        for name, (status, T) in group.items():
+        best = min(v for _, v in group.values())
+        for name, (status, v) in group.items():
             if status == "optimal":
-                assert T <= best * (1 + 1e-7), (case, name, T, best, group)
+                assert v <= best + 1e-7 * abs(best), (case, name, v, best, group)
     assert by_kind[False]["reachability"][0] == "optimal"
     if case == "puma_corners":
         assert by_kind[False]["toppra"][0] == "feasible"   # its greedy pass is 4.8 % above here

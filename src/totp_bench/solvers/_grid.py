@@ -41,7 +41,7 @@ from .base import Capabilities
 from .nigm import nigm_kernel   # the prior knowledge of section 5.1 step 3 is NIGM's profile
 
 BYTES_PER_ENTRY = 4    # one float32 per action of a visited state (the tried flag is its bit pattern)
-BYTES_PER_STATE = 24   # the dense per-state record of `store_new` (STATE)
+BYTES_PER_STATE = 28   # the dense per-state record of `store_new` (STATE)
 INITIAL_POOL = 1 << 20  # action values allocated at start (at least 4 episodes' worth, `headroom`); grown by half
 
 SUCCESS, VIOLATION = 1, 2
@@ -307,6 +307,7 @@ STATE = np.dtype([("off", np.int32),       # start of the state's block in the p
                   ("w", np.int32),         # number of actions (0 = violating state)
                   ("best", np.int32),      # best tried action (index in the block), -1 = none
                   ("untried", np.int32),   # untried actions left
+                  ("nonneg", np.int32),    # actions with Q >= 0 (the untried ones included)
                   ("bestq", np.float32)])  # value of `best`, -inf = none
 # One record per state, so a step reads one cache line of summaries. The pool holds one float32
 # per action. A stored value is never +0.0: untried actions are the +0.0 entries (Algorithm 1
@@ -315,7 +316,7 @@ STATE = np.dtype([("off", np.int32),       # start of the state's block in the p
 
 @njit(cache=True)
 def store_new(N, M, capacity):
-    """Per-state records (N x (M+1), 24 bytes a state) and an empty pool of `capacity` values."""
+    """Per-state records (N x (M+1), 28 bytes a state) and an empty pool of `capacity` values."""
     S = np.zeros((N, M + 1), STATE)
     for k in range(N):
         for i in range(M + 1):
@@ -345,6 +346,7 @@ def visit(k, i, g, S, Q, fill):
     r.lo = jlo
     r.w = n
     r.untried = n
+    r.nonneg = n
     fill[0] += n
 
 
@@ -366,25 +368,42 @@ def is_tried(q):
 
 
 @njit(cache=True)
+def _best_of(o, n, Q):
+    """(index, value) of the first largest tried value of a block, (-1, -inf) if none is tried.
+    Untried values are +0.0, so a largest value above 0 is tried and one below 0 means all are:
+    one plain (vectorisable) pass for the maximum, one for its first index; only a maximum of
+    exactly 0 needs the tried test."""
+    m = -np.inf
+    for x in range(n):
+        m = max(m, Q[o + x])
+    if m != 0.0:
+        for x in range(n):
+            if Q[o + x] == m:
+                return x, m
+    bq, b = -np.inf, -1
+    for x in range(n):
+        q = Q[o + x]
+        if is_tried(q) and q > bq:
+            bq, b = q, x
+    return b, bq
+
+
+@njit(cache=True, inline="always")
 def set_q(k, i, a, v, S, Q):
     """Q(S, A) <- v for action a of state (k, i), keeping the state's summaries exact."""
     r = S[k, i]
     o = r.off
-    if not is_tried(Q[o + a]):
+    old = Q[o + a]
+    if not is_tried(old):
         r.untried -= 1
     Q[o + a] = v if v != 0.0 else -0.0
     v32 = Q[o + a]
+    r.nonneg += (v32 >= 0.0) - (old >= 0.0)
     if r.best < 0 or v32 > r.bestq:
         r.best = a
         r.bestq = v32
     elif r.best == a and v32 < r.bestq:       # the best went down: rescan the block
-        bq, b = -np.inf, -1
-        for x in range(r.w):
-            q = Q[o + x]
-            if is_tried(q) and q > bq:
-                bq, b = q, x
-        r.best = b
-        r.bestq = bq
+        r.best, r.bestq = _best_of(o, r.w, Q)
 
 
 @njit(cache=True, inline="always")
@@ -430,20 +449,21 @@ def pick_untried(k, i, S, Q, ties, rng):
 
 @njit(cache=True)
 def pick_nonnegative(k, i, S, Q, rng):
-    """A uniformly random action with Q >= 0 (step 5: negative actions are neglected); -1 if none."""
-    o, n = S[k, i].off, S[k, i].w
-    for _ in range(8):
-        x = rng_below(rng, n)
-        if Q[o + x] >= 0.0:
-            return x
-    count = 0
-    for x in range(n):
-        if Q[o + x] >= 0.0:
-            count += 1
-    return _scan_for(o, n, rng_below(rng, count), Q, False) if count else -1
+    """A uniformly random action with Q >= 0 (step 5: negative actions are neglected); -1 if none.
+    Rejection sampling while at least half the actions qualify (at most 2 draws expected), else
+    the r-th qualifying action of the block for one uniform r (the record counts them)."""
+    o, n, c = S[k, i].off, S[k, i].w, S[k, i].nonneg
+    if c <= 0:
+        return -1
+    if 2 * c >= n:
+        for _ in range(64):
+            x = rng_below(rng, n)
+            if Q[o + x] >= 0.0:
+                return x
+    return _scan_for(o, n, rng_below(rng, c), Q, False)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def greedy(k, i, S, Q, ties, rng):
     """argmax_A Q(S, A); untried actions are the zeros of the table, so when no tried action is
     positive the maximum is a tie among them, broken by `ties`. With TIES_LOWEST or TIES_HIGHEST

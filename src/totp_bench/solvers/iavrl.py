@@ -23,7 +23,7 @@ from .base import register
 Hyper = namedtuple("Hyper", "rho mu p_explore ties exploit_ties explore_untried double_at_K success_bonus")
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def choose(k, i, S, Q, hp, p_explore, ties, rng):
     """Section 5.2: explore (probability p_explore) only while the state has untried actions, taking
     a random untried one (or, explore_untried = False, any random action with Q >= 0); else greedy."""
@@ -51,7 +51,8 @@ def episode(g, hp, run, S, Q, explore, learn):
         if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, g.T, g.kT):
             outcome = SUCCESS
             break
-        visit(k + 1, j, g, S, Q, run.fill)
+        if S[k + 1, j].off < 0:                # first visit: allocate its block
+            visit(k + 1, j, g, S, Q, run.fill)
         if violates(k + 1, j, S, True):
             outcome = VIOLATION
             break

@@ -64,7 +64,7 @@ def _bootstrapped(k, i, S, V, delta):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def choose(k, i, S, Q, hp, delta, p_explore, ties, rng, last_point):
     """An exploring step (probability p_explore, only where untried actions remain) takes an
     untried action by `explore_ties`; otherwise, from a state without an observed success, the
@@ -92,7 +92,8 @@ def episode(g, hp, run, S, Q, explore, learn):
         if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, g.T, g.kT):
             outcome = SUCCESS
             break
-        visit(k + 1, j, g, S, Q, run.fill)
+        if S[k + 1, j].off < 0:                # first visit: allocate its block
+            visit(k + 1, j, g, S, Q, run.fill)
         if violates(k + 1, j, S, True):
             outcome = VIOLATION
             break

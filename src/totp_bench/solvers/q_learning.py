@@ -20,7 +20,7 @@ from .base import register
 Hyper = namedtuple("Hyper", "alpha gamma mu p_explore ties exploit_ties")
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def choose(k, i, S, Q, p_explore, ties, rng):
     """Algorithm 1's epsilon-greedy: with probability p_explore any action of the range, else the
     greedy one."""
@@ -45,7 +45,8 @@ def episode(g, hp, run, S, Q, explore, learn):
         if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, g.T, g.kT):
             outcome = SUCCESS
             break
-        visit(k + 1, j, g, S, Q, run.fill)
+        if S[k + 1, j].off < 0:                # first visit: allocate its block
+            visit(k + 1, j, g, S, Q, run.fill)
         if violates(k + 1, j, S, False):
             outcome = VIOLATION
             break
