@@ -203,3 +203,14 @@ def test_torque_samples_of_a_refined_grid_match_the_checker(solved):
     ctrl, _ = torque_samples(problem, s, sd)
     np.testing.assert_allclose(ctrl.t, ref.t[o], rtol=0, atol=1e-12)
     np.testing.assert_allclose(ctrl.tau, ref.tau[o], rtol=0, atol=1e-12)
+
+
+def test_figures_draw_the_lowest_seed_of_each_variant():
+    """A committed store keeps one profile per variant, the lowest seed's (results/README.md):
+    the figures pick that row whatever the order of results.csv."""
+    import pandas as pd
+    from totp_bench.reports.figures import first_seed
+    g = pd.DataFrame({"seed": [3, 0, 1], "key": ["c", "a", "b"]})
+    assert first_seed(g)["key"] == "a"
+    assert first_seed(pd.DataFrame({"seed": ["", ""], "key": ["x", "y"]}))["key"] == "x"
+    assert first_seed(pd.DataFrame({"key": ["p", "q"]}))["key"] == "p"

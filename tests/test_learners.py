@@ -242,3 +242,53 @@ def test_learner_rejects_bad_settings(small_problem, name, key, value, rule):
     assert sol.status == "failed", (sol.status, sol.reason)
     assert sol.reason.startswith(said), sol.reason
     assert np.all(np.isnan(sol.sd))
+
+
+def test_a_run_does_not_depend_on_its_chunks(small_problem, runs, monkeypatch):
+    """The kernel runs in chunks of episodes between progress reports; chunks of 16 episodes give
+    the same run as the default ones, and the progress reports count up to the episodes run."""
+    import totp_bench.solvers._learn as learn_mod
+    monkeypatch.setattr(learn_mod, "CHUNK_SECONDS", 1e-9)      # every chunk the smallest, 16 episodes
+    solver = make_solver("iavrl", {"levels": M, "max_episodes": BUDGET["iavrl"], **SMALL, "prior": False})
+    seen = []
+    solver.progress = seen.append
+    sol = solver.solve(small_problem)
+    ref = runs["iavrl", False]
+    assert np.array_equal(sol.sd, ref.sd) and sol.extras["episodes"] == ref.extras["episodes"]
+    for a, b in zip(sol.extras["learning_curve"], ref.extras["learning_curve"]):
+        assert np.array_equal(a, b, equal_nan=True)
+    assert len(seen) >= ref.extras["episodes"] // 64 and seen[-1]["episodes"] == ref.extras["episodes"]
+    assert [p["episodes"] for p in seen] == sorted(p["episodes"] for p in seen)
+    assert seen[-1]["first_success"] == ref.extras["first_success_episode"]
+
+
+def test_greedy_with_a_fixed_tie_rule_draws_no_random_number(small_problem):
+    """The exploitation (epsilon = 0) is deterministic: greedy() with the lowest or highest rule
+    leaves the random stream untouched and takes that end of the untried actions; "random" draws."""
+    from totp_bench.solvers._grid import TIES_HIGHEST, TIES_LOWEST, TIES_RANDOM, greedy, rng_new
+    mdp = build_mdp(small_problem, M, "none")
+    S, Q = store_new(small_problem.N, M, 4)
+    fill = np.zeros(1, np.int64)
+    Q = grown(Q, 0, M + 1)
+    visit(5, 60, mdp.grid, S, Q, fill)
+    w = S[5, 60]["w"]
+    set_q(5, 60, w - 1, -1.0, S, Q)                  # the highest level tried, negative
+    rng = rng_new(7)
+    before = rng.copy()
+    assert greedy(5, 60, S, Q, TIES_HIGHEST, rng) == w - 2 and greedy(5, 60, S, Q, TIES_LOWEST, rng) == 0
+    assert np.array_equal(rng, before)
+    greedy(5, 60, S, Q, TIES_RANDOM, rng)
+    assert not np.array_equal(rng, before)
+    set_q(5, 60, 3, 2.0, S, Q)                        # a positive tried action: the argmax, no tie
+    assert greedy(5, 60, S, Q, TIES_HIGHEST, rng) == 3
+
+
+def test_the_states_reading_of_the_terminal_set_starts_earlier_and_counts_its_non_actions(reference_problem):
+    """Step 3 read literally (every state of the last part feasible) gives a longer terminal set
+    than the default (every step an action) on the reference problem, and counts the steps of it
+    that are not actions (measured at M = 2000: starts at point 313 against 505)."""
+    actions = build_mdp(reference_problem, 2000, "prior", "actions")
+    states = build_mdp(reference_problem, 2000, "prior", "states")
+    assert states.kT < actions.kT and actions.info["terminal_non_actions"] == 0
+    assert states.info["terminal_non_actions"] > 0
+    assert np.array_equal(states.T[actions.kT:], actions.T[actions.kT:])

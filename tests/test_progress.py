@@ -8,8 +8,9 @@ import re
 import pandas as pd
 import pytest
 
-from totp_bench import cli
-from totp_bench.cli import RunProgress, main
+from totp_bench.reports import progress as cli_progress
+from totp_bench.cli import main
+from totp_bench.reports.progress import RunProgress
 from totp_bench.evaluation.run import SUMMARY_COLUMNS, WARMED, run
 from totp_bench.solvers import make_solver
 
@@ -19,7 +20,7 @@ LINE = re.compile(r"iavrl: episode [\d,]+ / 500,000 \(\d+%\), [\d,]+ episodes/s,
 
 
 def test_run_shows_progress_on_a_terminal(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(cli, "_isatty", lambda stream: True)
+    monkeypatch.setattr(cli_progress, "_isatty", lambda stream: True)
     main(["run", "--solver", "iavrl", *SMALL, "--no-check", "--out", str(tmp_path)])
     err = capsys.readouterr().err
     assert err.startswith("\riavrl: episode ") and err.endswith("\n") and err.count("\n") == 1
@@ -31,7 +32,7 @@ def test_run_shows_progress_on_a_terminal(tmp_path, capsys, monkeypatch):
 
 @pytest.mark.parametrize("flag", ["--no-progress", "--quiet"])
 def test_no_progress_flag(tmp_path, capsys, monkeypatch, flag):
-    monkeypatch.setattr(cli, "_isatty", lambda stream: True)
+    monkeypatch.setattr(cli_progress, "_isatty", lambda stream: True)
     main(["run", "--solver", "iavrl", *SMALL, "--no-check", flag, "--out", str(tmp_path)])
     captured = capsys.readouterr()
     assert captured.err == "" and "iavrl on gsk_rb03a1" in captured.out
@@ -44,7 +45,7 @@ def test_a_short_run_writes_no_progress_into_a_log(tmp_path, capsys):
 
 def test_the_log_gets_sparse_lines_and_the_final_state(monkeypatch):
     clock = [100.0]
-    monkeypatch.setattr(cli.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(cli_progress.time, "monotonic", lambda: clock[0])
     out = io.StringIO()
     p = RunProgress("iavrl", out, tty=False)
     for i in range(1, 161):            # 40 s of chunks of 0.25 s

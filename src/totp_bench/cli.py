@@ -8,7 +8,6 @@ import argparse
 import dataclasses
 import re
 import sys
-import time
 from pathlib import Path
 
 from .errors import TotpError
@@ -121,85 +120,6 @@ def grid_size_check(solver, problem):
         raise TotpError(bad)
 
 
-class RunProgress:
-    """The progress line of `totp-bench run` while a learner runs, on a stream (stderr): called
-    with the learner's progress dict (GridLearner.progress, after each chunk of episodes). On a
-    terminal, one line rewritten in place (at most every TTY_SECONDS) and ended by close(); into a
-    log (not a terminal), a line after LOG_SECONDS, then at intervals doubling up to LOG_MAX_SECONDS,
-    and the final state at close() if any line was written (a run shorter than LOG_SECONDS writes
-    nothing). A stream that cannot be written ends the reporting, never the run."""
-    TTY_SECONDS, LOG_SECONDS, LOG_MAX_SECONDS = 0.2, 5.0, 60.0
-
-    def __init__(self, name, stream, tty=None):
-        self.name, self.stream = name, stream
-        self.tty = _isatty(stream) if tty is None else tty
-        self.width, self.lines = 0, 0
-        self.last = self.written = self.shown = self.t0 = None
-        self.gap = self.TTY_SECONDS if self.tty else self.LOG_SECONDS
-
-    def line(self, p) -> str:
-        e, n, secs = p["episodes"], p["max_episodes"], p["seconds"]
-        rate = e / secs if secs > 0 else 0.0
-        first = p.get("first_success")
-        best = p.get("best_return")
-        return (f"{self.name}: episode {e:,} / {n:,} ({int(100 * e / n) if n else 0}%), {_round3(rate):,} episodes/s, "
-                + (f"first success at {first:,}" if first is not None else "no success yet")
-                + (f", best return {best:.2f}" if best is not None else ""))
-
-    def __call__(self, p):
-        self.last = p
-        now = time.monotonic()
-        if self.t0 is None:
-            self.t0 = now - p["seconds"]    # the learner's start, after the warm-up
-        since = self.shown if self.shown is not None else (None if self.tty else self.t0)
-        if since is not None and now - since < self.gap:
-            return
-        if not self.tty:
-            self.gap = min(2 * self.gap, self.LOG_MAX_SECONDS)
-        self.shown = now
-        self._write(p)
-
-    def _write(self, p):
-        if self.stream is None:
-            return
-        text = self.line(p)
-        self.written = p
-        try:
-            if self.tty:
-                self.stream.write("\r" + text.ljust(self.width))
-                self.width = len(text)
-            else:
-                self.stream.write(text + "\n")
-            self.stream.flush()
-            self.lines += 1
-        except (OSError, ValueError):   # closed or broken stream: stop reporting, the run goes on
-            self.stream = None
-
-    def close(self):
-        """The final state and the end of the line (terminal); the final state if the log has lines."""
-        if self.lines and self.last is not self.written:
-            self._write(self.last)
-        if self.tty and self.lines and self.stream is not None:
-            try:
-                self.stream.write("\n")
-                self.stream.flush()
-            except (OSError, ValueError):
-                pass
-        self.lines = 0
-
-
-def _isatty(stream) -> bool:
-    try:
-        return bool(stream.isatty())
-    except (AttributeError, OSError, ValueError):
-        return False
-
-
-def _round3(x: float) -> int:
-    """x rounded to three significant digits, as an integer (11,873.2 -> 11,900)."""
-    return int(float(f"{x:.3g}")) if x >= 1 else 0
-
-
 def cmd_run(args):
     from .evaluation.run import run
     from .problem.scenario import build
@@ -215,6 +135,7 @@ def cmd_run(args):
     solver = make_solver(args.solver, solver_overrides(args, args.solver))
     problem = build(scenario)
     grid_size_check(solver, problem)
+    from .reports.progress import RunProgress
     progress = None if args.no_progress else RunProgress(solver.name, sys.stderr)
     try:
         result = run(problem, solver, check=not args.no_check, rate=rate, certify=certify, max_rounds=max_rounds,
@@ -355,7 +276,11 @@ def _finish_sweep(store, title, render, quiet):
     from .atomic import write_text
     from .reports.figures import all_figures, job_problem
     write_text(store.outdir / "report.md", render(store.frame))
-    figs = all_figures(store, torque_problem=job_problem)
+    try:
+        figs = all_figures(store, torque_problem=job_problem)
+    except Exception as exc:  # noqa: BLE001 - the results and report are complete; say so, no traceback
+        raise TotpError(f"{store.outdir}: results.csv and report.md written, but the figures failed "
+                        f"({type(exc).__name__}: {exc}); `totp-bench plot {store.outdir}` retries them") from exc
     if not quiet:
         ok = store.frame["status"].isin(["optimal", "feasible"]).sum()
         print(f"{title}: {len(store.frame)} runs ({ok} ok) in {store.outdir}/results.csv; "

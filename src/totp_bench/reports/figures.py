@@ -23,6 +23,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
 
 from .tables import prepare  # noqa: E402
 
@@ -114,6 +115,14 @@ def _slug(*parts):
     return re.sub(r"[^A-Za-z0-9_-]+", "-", text).strip("-")
 
 
+def first_seed(g):
+    """The row of a group of runs with the lowest seed (the one whose profile a committed store
+    keeps when it keeps one per variant: results/README.md)."""
+    if "seed" not in g:
+        return g.iloc[0]
+    return g.iloc[int(np.argmin(pd.to_numeric(g["seed"], errors="coerce").fillna(-1).to_numpy()))]
+
+
 def phase_plane_figure(df, store, torque, M):
     """The phase-plane figure (not saved), or None without a successful run to draw."""
     sel = df[(df.torque == torque) & df.ok & ((df.grid_m == M) | df.grid_m.isna())]
@@ -123,7 +132,7 @@ def phase_plane_figure(df, store, torque, M):
     styles = variant_styles(_variants(sel))
     mvc_done = False
     for label, g in sel.groupby("variant", sort=False):
-        arr = store.arrays(g.iloc[0]["key"])
+        arr = store.arrays(first_seed(g)["key"])
         if "sd" not in arr:
             continue
         if not mvc_done and "mvc" in arr:
@@ -201,8 +210,9 @@ def learning_curves_figure(df, store, torque):
     legend = {}
     for ax, M in zip(axes[0], grids):
         for label, g in sel[sel.grid_m == M].groupby("variant", sort=False):
-            arr = store.arrays(g.iloc[0]["key"])
-            if "curve_episode" in arr and len(arr["curve_episode"]):
+            arr = store.arrays(first_seed(g)["key"])
+            if "curve_episode" in arr and np.isfinite(arr["curve_return"]).any():   # not a run that never exploited
+                                                                                    # feasibly (nothing to draw)
                 # stored as change points (experiments.jobs.change_points): a step curve
                 (line,) = ax.step(arr["curve_episode"], arr["curve_return"], where="post", label=label,
                                   **styles[label])
@@ -287,7 +297,7 @@ def _pick_torque_run(df):
                  lambda d: d.torque == "speed-dependent", lambda d: d.solver == d.solver):
         c = ok[cond(ok)]
         if len(c):
-            return c.sort_values("grid_m", na_position="first").iloc[-1]
+            return first_seed(c[c.grid_m == c.grid_m.max()] if c.grid_m.notna().any() else c)
     return None
 
 

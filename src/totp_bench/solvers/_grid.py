@@ -25,8 +25,9 @@ feasible on the grid by construction (methods.md section 8, first pitfall).
 
 Q store (methods.md section 8, pitfalls 3-4): states are allocated on first visit; each owns a
 contiguous block of float32 values, one per action of its range, in a pool that the learning loop
-grows by half between chunks of episodes (`grown`, `headroom`; never a dense N x M x M table). Per-state summaries kept up to date by `set_q`: the best tried
-action and its value, and the number of untried actions (a value of 0 = untried, Algorithm 1)."""
+grows by half between chunks of episodes (`grown`, `headroom`; never a dense N x M x M table).
+Per-state summaries kept up to date by `set_q`: the best tried action and its value, the number of
+untried actions (a value of 0 = untried, Algorithm 1) and of actions with Q >= 0."""
 
 import math
 from collections import namedtuple

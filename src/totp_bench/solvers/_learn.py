@@ -69,8 +69,9 @@ def new_run(N, max_episodes, seed):
     rec = np.zeros(1, RUN)
     for f, v in (("first", -1), ("last", -2), ("best", -1), ("best_episode", -1)):
         rec[0][f] = v
-    return Run(rec, np.zeros(1, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64),
-               np.zeros(max_episodes + 1, np.int64), np.zeros(max_episodes + 1, np.int64), rng_new(seed))
+    levels = [np.zeros(N, np.int64) for _ in range(4)]          # path, trial, levels, best_levels
+    curve = [np.zeros(max_episodes + 1, np.int64) for _ in range(2)]
+    return Run(rec, np.zeros(1, np.int64), *levels, *curve, rng_new(seed))
 
 
 # --- the bookkeeping of steps 4, 6, 8 and 9 (numba) -------------------------------------------
@@ -156,9 +157,9 @@ def finished(run, g, outcome, K):
     r.steps += K + 1
     ret = profile(run.path, K, g.T, run.trial) if outcome == SUCCESS else -1
     if r.n_curve == 0 or run.curve_ep[r.n_curve - 1] != r.episode:
-        run.curve_ep[r.n_curve] = r.episode
-        run.curve_ret[r.n_curve] = ret
         r.n_curve += 1
+    run.curve_ep[r.n_curve - 1] = r.episode    # (at the episode of the last exploitation: replaces it, the
+    run.curve_ret[r.n_curve - 1] = ret         # same unless that exploitation learned)
     if ret >= 0:
         run.levels[:] = run.trial
         if ret > r.best:

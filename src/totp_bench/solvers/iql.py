@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from ._grid import SUCCESS, VIOLATION, greedy, hits_terminal, max_q, pick_nonnegative, rng_uniform, set_q, violates, visit
+from ._grid import (SUCCESS, VIOLATION, greedy, hits_terminal, max_q, pick_nonnegative, rng_uniform, set_q, violates,
+                    visit)
 from ._learn import (GridLearner, LearnerSettings, exploited, explored, finished, next_episode, stop_converged,
                      window_passed)
 from .base import register
