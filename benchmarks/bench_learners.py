@@ -1,12 +1,13 @@
-"""Learner and grid-optimum figures (issue 4) on the reference problem (527 selective points,
-speed-dependent torque, full friction). Prints markdown tables; run with
+"""Learner and grid-optimum figures (issues 4 and 12) on the reference problem (527 selective
+points, speed-dependent torque, full friction). Prints markdown tables; run with
 `python benchmarks/bench_learners.py [--seeds 10] [--iql-episodes 500000]`.
 
-Targets: iavrl with prior knowledge on 527 x 2000 under 2 s (mean over the seeds; the paper's
-MATLAB: 75.9 s) at >= 99.5 % of grid-dp's return; iql with 500,000 episodes on 527 x 500 under
-60 s; grid-dp on 527 x 2000 under 1 s; prior knowledge cutting iavrl's computation time (the
-paper: 27-38 %). Computation time = build (prior knowledge, tables) + solve (learning); numba
-compilation is excluded by a warm-up run."""
+Targets (issue 12): grid-dp on 527 x 2000 at most 0.15 s; iql, 500,000 episodes on 527 x 2000 at
+most 15 s on one core (printed with its ns per step); iavrl-plus on 527 x 2000 with prior at least
+99.7 % of grid-dp's return on the mean of the seeds, every seed at least 99.5 %, at most 1 s; iavrl
+with its defaults (convergence and first success against the paper: benchmarks/bench_readings.py).
+Computation time = build (prior knowledge, tables) + solve (learning); numba compilation is
+excluded by a warm-up run."""
 
 import argparse
 import statistics
@@ -84,28 +85,23 @@ def main():
     table("grid-dp on the reference problem (median of 5 runs, build + solve)",
           ("grid", "objective", "time [s]", "return G", "execution time T [s]", "target"),
           [(f"527 x {M}", obj, f"{t:.3f}", f"{np.sum(sol.sd):.4f}", f"{execution_time(sol.s, sol.sd):.5f}",
-            "< 1 s" if M == 2000 else "") for M in dp for obj, (sol, t) in dp[M].items()])
+            "<= 0.15 s" if M == 2000 else "") for M in dp for obj, (sol, t) in dp[M].items()])
     G = {M: np.sum(dp[M]["return"][0].sd) for M in dp}
 
-    rows, cut = [], []
-    for M, reading in ((500, {}), (2000, {}), (2000, {"convergence": "no-better"})):
-        label = f"iavrl 527 x {M}" + "".join(f", {k} = {v}" for k, v in reading.items())
-        with_prior = summary(learner_runs(problem, "iavrl", M, args.seeds, prior=True, **reading), G[M])
-        without = summary(learner_runs(problem, "iavrl", M, args.seeds, prior=False, **reading), G[M])
-        rows += [learner_row(f"{label}, prior", with_prior), learner_row(f"{label}, no prior", without)]
-        cut.append((label, f"{with_prior['time']:.2f}", f"{without['time']:.2f}",
-                    f"{100 * (1 - with_prior['time'] / without['time']):.1f}",
-                    f"{with_prior['episodes']:.0f} / {without['episodes']:.0f}"))
-    full = summary(learner_runs(problem, "iql", 500, 1, max_episodes=args.iql_episodes, patience=0), G[500])
-    rows.append(learner_row(f"iql 527 x 500, all {args.iql_episodes:,} episodes (1 seed)", full))
-    paper = summary(learner_runs(problem, "iql", 500, 1, max_episodes=args.iql_episodes), G[500])
-    rows.append(learner_row("iql 527 x 500, convergence test on (1 seed)", paper))
+    rows = []
+    for name, M, prior in (("iavrl-plus", 2000, True), ("iavrl", 2000, True), ("iavrl", 2000, False),
+                           ("iavrl", 500, True), ("iavrl", 500, False)):
+        runs = learner_runs(problem, name, M, args.seeds, prior=prior)
+        s = summary(runs, G[M])
+        worst = min(100 * np.sum(r.sd) / G[M] for r in runs if r.ok) if any(r.ok for r in runs) else float("nan")
+        rows.append(learner_row(f"{name} 527 x {M}, {'prior' if prior else 'no prior'} (worst seed {worst:.2f} %)", s))
+    iql = learner_runs(problem, "iql", 2000, 1, max_episodes=args.iql_episodes, patience=0)[0]
+    rows.append(learner_row(f"iql 527 x 2000, all {args.iql_episodes:,} episodes (1 seed): "
+                            f"{1e9 * iql.solve_time / iql.extras['steps']:.0f} ns a step", summary([iql], G[2000])))
     table(f"Learners on the reference problem (means over {args.seeds} seeds; return as % of grid-dp's max-return "
           "optimum on the same grid)",
           ("run", "computation time [s]", "return % of grid-dp", "T [s]", "episodes", "first success", "converged",
            "convergence episode", "Q entries (max)", "Q store + summaries [MB]"), rows)
-    table("Prior knowledge and iavrl's computation time (the paper: 27-38 % less)",
-          ("run", "with prior [s]", "without [s]", "reduction [%]", "episodes with / without"), cut)
     print(f"\nmachine: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, one core")
 
 
