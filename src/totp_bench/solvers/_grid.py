@@ -478,9 +478,11 @@ def greedy(k, i, S, Q, ties, rng):
 def profile(path, K, T, out):
     """Levels of a successful episode into `out`: the agent's up to K, then the terminal set (from
     K + 1, snapped); returns their sum (the return (24) in levels)."""
-    out[:K + 1] = path[:K + 1]
-    out[K + 1:] = T[K + 1:]
-    return np.sum(out)
+    total = 0
+    for k in range(out.size):               # (loops, not slices: a slice copy needs numba's allocator)
+        out[k] = path[k] if k <= K else T[k]
+        total += out[k]
+    return total
 
 
 @njit(cache=True)

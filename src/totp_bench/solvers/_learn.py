@@ -75,6 +75,13 @@ def new_run(N, max_episodes, seed):
 
 
 # --- the bookkeeping of steps 4, 6, 8 and 9 (numba) -------------------------------------------
+@njit(cache=True, inline="always")
+def copy_into(dst, src):
+    """dst[:] = src as a loop (a slice copy needs numba's allocator)."""
+    for k in range(dst.size):
+        dst[k] = src[k]
+
+
 @njit(cache=True)
 def next_episode(run, loop, g, Q):
     """Step 4: may another exploration episode start? No when the budget is spent or when the pool
@@ -117,10 +124,10 @@ def exploited(run, g, outcome, K):
     run.curve_ret[r.n_curve] = ret
     r.n_curve += 1
     if ret >= 0:
-        run.levels[:] = run.trial
+        copy_into(run.levels, run.trial)
         if ret > r.best:
             r.best, r.best_episode, r.since_best = ret, r.episode, -1
-            run.best_levels[:] = run.trial
+            copy_into(run.best_levels, run.trial)
     r.since_best += 1
     if ret >= 0 and ret == r.last:
         r.same += 1
@@ -161,10 +168,10 @@ def finished(run, g, outcome, K):
     run.curve_ep[r.n_curve - 1] = r.episode    # (at the episode of the last exploitation: replaces it, the
     run.curve_ret[r.n_curve - 1] = ret         # same unless that exploitation learned)
     if ret >= 0:
-        run.levels[:] = run.trial
+        copy_into(run.levels, run.trial)
         if ret > r.best:
             r.best, r.best_episode = ret, r.episode
-            run.best_levels[:] = run.trial
+            copy_into(run.best_levels, run.trial)
 
 
 @njit(cache=True)
@@ -181,8 +188,8 @@ def begin(run, loop, g, S, Q, prior, reward_factor, penalty_factor):
     visit(0, 0, g, S, Q, run.fill)
     set_prior(g, S, Q, run.fill, prior, reward_factor, penalty_factor)
     if g.kT == 0:
-        run.levels[:] = g.T
-        run.best_levels[:] = g.T
+        copy_into(run.levels, g.T)
+        copy_into(run.best_levels, g.T)
         r.first, r.run_start, r.best, r.best_episode, r.last = 1, 1, np.sum(g.T), 1, np.sum(g.T)
         r.stop = START_TERMINAL
     elif violates(0, 0, S, loop.negative_counts):

@@ -4,45 +4,22 @@
 V(k, i) = best value of the rest of the trajectory from state (k, i) over the actions of section
 4.2 (eqs. 19-22, `_grid.action_range`), from V(N-1, 0) = 0 backwards: max of the return (24)
 G = sum_k sd_k, or min of the execution time T = sum_k 2 Delta_k / (sd_k + sd_{k+1}). One pass,
-N * M states, each scanning its range from the top until no lower level can win (`best_step`). With terminal = "prior" or "braking" it solves the MDP the
-learners face (reaching or crossing that terminal set ends a trajectory, which then follows it):
-the best any learner with that setting can reach. The default, "none", is the plain grid optimum."""
+N * M states, each scanning its range from the top until no lower level can win (`best_step`).
+With terminal = "prior" or "braking" it solves the MDP the learners face (reaching or crossing
+that terminal set ends a trajectory, which then follows it): the best any learner with that
+setting can reach. The default, "none", is the plain grid optimum."""
 
 import time
-import types
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from numba.core.registry import CPUDispatcher
 
 from . import _grid
 from ._grid import LEARNER_CAPABILITIES, build_mdp
+from ._nrt import njit_without_refcounts, without_refcounts
 from .base import Settings, Solution, Solver, failed, register, unposable
 from .settings import invalid_settings
-
-
-def without_refcounts(fn, **options):
-    """The jitted function `fn` compiled again from its Python source with numba's reference
-    counting (NRT) off, as is every jitted function it calls by a global name (recursively): the
-    same code and options (plus `options`), so the same numbers, for a function that allocates
-    nothing (one that does fails to compile: "NRT required but not enabled"). `_nrt` is a private
-    option of numba's. Not cached itself (the kernel that calls it is).
-
-    Why: each call of `_grid.action_range` increments and decrements, atomically, the reference
-    count of each of its 15 arrays (s and the 14 of `args`), and `accel_bounds_arrays` again for
-    its 11: 90 % of the 450 ns a range cost on the reference problem (this machine, 2025)."""
-    py = fn.py_func
-    env = dict(py.__globals__)
-    for name in py.__code__.co_names:
-        if isinstance(env.get(name), CPUDispatcher):
-            env[name] = without_refcounts(env[name])
-    clone = types.FunctionType(py.__code__, env, py.__name__, py.__defaults__, py.__closure__)
-    kept = {key: value for key, value in fn.targetoptions.items() if key != "nopython"}   # (njit's own)
-    try:
-        return njit(**{**kept, **options}, _nrt=False)(clone)
-    except (TypeError, KeyError, ValueError):   # a numba without the private option: the plain function
-        return njit(**{**kept, **options})(clone)
 
 
 # inlined into `backward_pass` (numba IR, so under its flags, which are action_range's: none): a call
@@ -69,7 +46,7 @@ def best_step(Vn, P, D, i, a, c):
     return bv, bj
 
 
-@njit(cache=True, _nrt=False)   # it allocates nothing: no reference counting (see without_refcounts)
+@njit_without_refcounts(cache=True)   # it allocates nothing: no reference counting (_nrt.py)
 def backward_pass(s, delta, M, args, T, kT, minimise_time, W, V, nxt, P, D):
     """V and nxt (the best action) of every state, row by row from k = N - 2 (grid_dp_kernel).
     Per row k+1 it finds the lowest and highest level with a finite V (the range is clipped to

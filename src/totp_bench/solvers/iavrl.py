@@ -18,6 +18,7 @@ from ._grid import (SUCCESS, TIES_RANDOM, VIOLATION, greedy, hits_terminal, pick
                     rng_uniform, set_q, violates, visit)
 from ._learn import (CONV_FIXED_POINT, GridLearner, LearnerSettings, exploited, explored, finished, fully_tried,
                      next_episode, stop_converged, window_passed)
+from ._nrt import njit_without_refcounts
 from .base import register
 
 Hyper = namedtuple("Hyper", "rho mu p_explore ties exploit_ties explore_untried double_at_K success_bonus")
@@ -34,7 +35,7 @@ def choose(k, i, S, Q, hp, p_explore, ties, rng):
     return greedy(k, i, S, Q, ties, rng)
 
 
-@njit(cache=True)
+@njit_without_refcounts(cache=True)     # the step loop: no reference counting (_nrt.py)
 def episode(g, hp, run, S, Q, explore, learn):
     """Steps 4-7 from (0, 0) without a per-step update; at the end (25) for every step m of the
     episode, K its last: after a violation Q(S_m, A_m) <- R_{m+1} + rho^(K-m) R_{K+1} (at m = K the

@@ -33,6 +33,7 @@ from ._grid import (SUCCESS, TIES, VIOLATION, greedy, hits_terminal, is_tried, p
                     rng_uniform, set_q, violates, visit)
 from ._learn import (CHOICES, CONV_FIXED_POINT, GridLearner, LearnerSettings, exploited, explored, finished,
                      fully_tried, next_episode, stop_converged, window_passed)
+from ._nrt import njit_without_refcounts
 from .base import register
 
 Hyper = namedtuple("Hyper", "rho mu p_explore explore_ties ties exploit_ties V tail")
@@ -75,7 +76,7 @@ def choose(k, i, S, Q, hp, delta, p_explore, ties, rng, last_point):
     return a if a >= 0 else greedy(k, i, S, Q, ties, rng)
 
 
-@njit(cache=True)
+@njit_without_refcounts(cache=True)     # the step loop: no reference counting (_nrt.py)
 def episode(g, hp, run, S, Q, explore, learn):
     """One episode from (0, 0) (steps 4-7), then, if `learn`, the monotone backup of Q and V: after
     a success every step gets max(Q, its return-to-go); after a violation at K, Q(S_K, A_K) <- the

@@ -17,6 +17,7 @@ from ._grid import (SUCCESS, VIOLATION, greedy, hits_terminal, max_q, pick_nonne
                     visit)
 from ._learn import (GridLearner, LearnerSettings, exploited, explored, finished, next_episode, stop_converged,
                      window_passed)
+from ._nrt import njit_without_refcounts
 from .base import register
 
 Hyper = namedtuple("Hyper", "alpha gamma mu p_explore ties exploit_ties")
@@ -33,7 +34,7 @@ def choose(k, i, S, Q, p_explore, ties, rng):
     return greedy(k, i, S, Q, ties, rng)
 
 
-@njit(cache=True)
+@njit_without_refcounts(cache=True)     # the step loop: no reference counting (_nrt.py)
 def episode(g, hp, run, S, Q, explore, learn):
     """Steps 4-7 from (0, 0), each step updated by (15): Q(S_k, A_k) += alpha (R_{k+1} + gamma
     max_A Q(S_{k+1}, A) - Q(S_k, A_k)), R of (23); at a terminal or violating next state there is

@@ -15,6 +15,7 @@ from numba import njit
 from ._grid import SUCCESS, VIOLATION, greedy, hits_terminal, max_q, rng_below, rng_uniform, set_q, violates, visit
 from ._learn import (GridLearner, LearnerSettings, exploited, explored, finished, next_episode, stop_converged,
                      window_passed)
+from ._nrt import njit_without_refcounts
 from .base import register
 
 Hyper = namedtuple("Hyper", "alpha gamma mu p_explore ties exploit_ties")
@@ -29,7 +30,7 @@ def choose(k, i, S, Q, p_explore, ties, rng):
     return greedy(k, i, S, Q, ties, rng)
 
 
-@njit(cache=True)
+@njit_without_refcounts(cache=True)     # the step loop: no reference counting (_nrt.py)
 def episode(g, hp, run, S, Q, explore, learn):
     """One episode of Algorithm 1 from (0, 0), each step updated by (15): Q(S_k, A_k) += alpha
     (R_{k+1} + gamma max_A Q(S_{k+1}, A) - Q(S_k, A_k)), R of (23); at a terminal or violating next
