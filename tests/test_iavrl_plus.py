@@ -17,8 +17,8 @@ from conftest import IAVRL_PCT_SEED0, grid_violations
 
 M = 100
 BUDGET = 50_000
-PLUS_PCT_SEED0 = 97.518       # measured: iavrl-plus, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, prior
-PLUS_PCT_SEED0_NO_PRIOR = 89.929
+PLUS_PCT_SEED0 = 99.078       # measured: iavrl-plus, 60 uniform points (junctions, reversals among them) x 100 levels, seed 0, prior
+PLUS_PCT_SEED0_NO_PRIOR = 99.574
 PCT_TOL = 0.05
 
 

@@ -12,8 +12,11 @@ Same grid MDP, prior knowledge, terminal set, reward and penalty (23), exploitat
   found. After a violation at step K the violating action gets the penalty R_{K+1} (its next state
   violates) and each earlier step the value of (25), R_{k+1} + rho^(K-k) R_{K+1}, which no longer
   lowers a success it already had.
-- Optimistic exploration: an exploring step (probability epsilon, only where untried actions
-  remain) takes the highest untried level, the fastest (`explore_pick`).
+- Local exploration: an exploring step (probability epsilon = 0.01, only where untried actions
+  remain) takes the lowest untried level above the state's best action, a local trial of the
+  best continuation found (`explore_pick`; with no tried action, or none above the best
+  untried, the highest untried level); with the paper's epsilon = 0.4 an episode deviates at
+  ~200 of its 527 steps and rarely succeeds, which stalled the improvement at ~99.4 %.
 - Bootstrapped continuations: V(S) is the best return-to-go observed from state S. In a state
   from which no success has been seen yet (V = 0, typically just after an exploring step), the
   greedy step takes the action maximising R + V(S') (the target of (15) with gamma = 1) over the
@@ -29,12 +32,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ._grid import (SUCCESS, TIES, VIOLATION, greedy, hits_terminal, is_tried, pick_untried,
+from ._grid import (SUCCESS, TIES, TIES_HIGHEST, VIOLATION, greedy, hits_terminal, is_tried, pick_untried,
                     rng_uniform, set_q, violates, visit)
-from ._learn import (CHOICES, CONV_FIXED_POINT, GridLearner, LearnerSettings, exploited, explored, finished,
+from ._learn import (CONV_FIXED_POINT, GridLearner, LearnerSettings, exploited, explored, finished,
                      fully_tried, next_episode, stop_converged, window_passed)
 from ._nrt import njit_without_refcounts
 from .base import register
+
+EXPLORE_PICKS = (*TIES, "above-best")   # the `explore_pick` settings; TIES_* and then:
+ABOVE_BEST = 3
 
 Hyper = namedtuple("Hyper", "rho mu p_explore explore_ties ties exploit_ties V tail")
 # V[k, i]: the best return-to-go observed from state (k, i) (0 = no success seen from it);
@@ -65,12 +71,29 @@ def _bootstrapped(k, i, S, V, delta):
     return best
 
 
+@njit(cache=True)
+def _untried_above_best(k, i, S, Q):
+    """The lowest untried level above the state's best tried action (a local improvement of the
+    best continuation found); -1 if no action is tried or none above the best is untried."""
+    b = S[k, i].best
+    if b < 0:
+        return -1
+    o = S[k, i].off
+    for x in range(b + 1, S[k, i].w):
+        if not is_tried(Q[o + x]):
+            return x
+    return -1
+
+
 @njit(cache=True, inline="always")
 def choose(k, i, S, Q, hp, delta, p_explore, ties, rng, last_point):
     """An exploring step (probability p_explore, only where untried actions remain) takes an
     untried action by `explore_ties`; otherwise, from a state without an observed success, the
     bootstrapped action, else the greedy one (`ties`)."""
     if S[k, i].untried > 0 and p_explore > 0.0 and rng_uniform(rng) < p_explore:
+        if hp.explore_ties == ABOVE_BEST:
+            a = _untried_above_best(k, i, S, Q)
+            return a if a >= 0 else pick_untried(k, i, S, Q, TIES_HIGHEST, rng)
         return pick_untried(k, i, S, Q, hp.explore_ties, rng)
     a = _bootstrapped(k, i, S, hp.V, delta) if hp.V[k, i] == 0.0 and not last_point else -1
     return a if a >= 0 else greedy(k, i, S, Q, ties, rng)
@@ -161,8 +184,10 @@ class IAVRLPlusSettings(LearnerSettings):
     prior_penalty: float = 1.25      # prior Q = -1.25 (sd_k + sd_{k+1}) out of constraints (section 6.1)
     ties: str = "random"             # greedy ties among untried actions in the learning episodes: "random" (the
                                      # exploitation takes the lowest), "lowest", "highest"
-    explore_pick: str = "highest"    # the untried action an exploring step takes: "highest" (the fastest), "random",
-                                     # "lowest"
+    epsilon: float = 0.01            # P(an exploring step): ours, not the paper's 0.4 (a few deviations an episode,
+                                     # each a local trial of the best continuation; measured in docs/iavrl-plus.md)
+    explore_pick: str = "above-best"  # the untried action an exploring step takes: "above-best" (the lowest untried
+                                      # level above the state's best action), "highest", "random", "lowest"
     convergence: str = "no-better"   # step 9: "no-better" (no new best return), "unchanged" (same return),
                                      # "fixed-point" (no untried action on the path)
     patience: int = 200              # with "no-better" / "unchanged": exploitations in a row the test needs (0 =
@@ -175,7 +200,7 @@ class IAVRLPlus(GridLearner):
     summary = "iavrl with a monotone (max) backup of the return-to-go and optimistic exploration (not the paper's)"
     Settings = IAVRLPlusSettings
     convergence_tests = ("no-better", "unchanged", "fixed-point")
-    setting_choices = {"explore_pick": CHOICES["ties"]}
+    setting_choices = {"explore_pick": EXPLORE_PICKS}
     learn_kernel = staticmethod(learn_kernel)
     exploit_kernel = staticmethod(exploit_kernel)
 
@@ -186,5 +211,5 @@ class IAVRLPlus(GridLearner):
         tail = np.zeros(g.s.size + 1)
         for k in range(g.s.size - 2, g.kT - 1, -1):
             tail[k] = tail[k + 1] + (g.T[k] + g.T[k + 1]) * g.delta
-        return Hyper(float(st.rho), float(st.mu), self.p_explore(st), TIES.index(st.explore_pick), *self.ties(st),
+        return Hyper(float(st.rho), float(st.mu), self.p_explore(st), EXPLORE_PICKS.index(st.explore_pick), *self.ties(st),
                      np.zeros((g.s.size, g.M + 1)), tail)
