@@ -89,6 +89,10 @@ def small_problem(robot, stadium):
 # (test_learners pins it, test_iavrl_plus beats it)
 IAVRL_PCT_SEED0 = 71.608
 GRID_U_TOL = 1e-9
+# iavrl on the short uniform test paths (40-60 points): its default ties kill the start state there
+# and, with random ties, it dies before its return stays unchanged
+# (test_learners.test_highest_ties_kill_the_start_of_a_short_path)
+SHORT_PATH_IAVRL = {"ties": "random", "convergence": "no-better"}
 
 
 def grid_violations(problem, sd, M):

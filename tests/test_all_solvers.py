@@ -19,14 +19,12 @@ from totp_bench.problem.scenario import Scenario, build
 from totp_bench.locations import package_data
 from totp_bench.solvers import REGISTRY, make_settings, make_solver, solver_name
 from totp_bench.solvers.settings import template
-from conftest import both_end_residuals, scaled_limits
+from conftest import SHORT_PATH_IAVRL, both_end_residuals, scaled_limits
 
 GRID_LEVELS = 100
 # settings that keep the generic checks quick for the solvers whose defaults are full reproductions
 QUICK = {"iql": {"max_episodes": 20000}, "q-learning": {"max_episodes": 20000},
-         "iavrl": {"ties": "random", "convergence": "no-better"}}
-# iavrl: its default ties kill the start of so short a path and, with random ties, it dies before the
-# return stays unchanged (test_learners.test_highest_ties_kill_the_start_of_a_short_path)
+         "iavrl": SHORT_PATH_IAVRL}
 
 
 def quick_solver(name):

@@ -13,6 +13,7 @@ from totp_bench.experiments.executors import InProcess, LocalPool
 from totp_bench.experiments.jobs import Job
 from totp_bench.experiments.store import ResultStore
 from totp_bench.experiments.sweep import run_sweep
+from conftest import SHORT_PATH_IAVRL
 
 TINY = ["--points", "40", "--levels", "60"]
 
@@ -109,7 +110,7 @@ def test_reproduce_table1_small(tmp_path, monkeypatch):
     from totp_bench.reports.markdown import fmt
     home = tmp_path / "home"
     (home / "solvers").mkdir(parents=True)
-    (home / "solvers" / "iavrl.toml").write_text('ties = "random"\nconvergence = "no-better"\n')
+    (home / "solvers" / "iavrl.toml").write_text("".join(f"{k} = {v!r}\n" for k, v in SHORT_PATH_IAVRL.items()))
     monkeypatch.setenv("TOTP_BENCH_HOME", str(home))
     out = tmp_path / "rep"
     assert main(["reproduce", "table1", "--repeat", "2", "--points", "40", "--levels", "60", "--quiet",

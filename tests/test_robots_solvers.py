@@ -11,11 +11,10 @@ from totp_bench.evaluation.run import solve_safely
 from totp_bench.model.robot_file import list_robots
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import REGISTRY, make_settings, make_solver
+from conftest import SHORT_PATH_IAVRL
 
 QUICK = {"iql": {"max_episodes": 5000}, "q-learning": {"max_episodes": 5000},
-         "iavrl": {"max_episodes": 20000, "ties": "random", "convergence": "no-better"}}
-# iavrl: its default ties kill the start of so short a path and, with random ties, it dies before the
-# return stays unchanged (test_learners.test_highest_ties_kill_the_start_of_a_short_path)
+         "iavrl": {"max_episodes": 20000, **SHORT_PATH_IAVRL}}
 
 
 @pytest.fixture(scope="module", params=list_robots())

@@ -30,6 +30,7 @@ Per-state summaries kept up to date by `set_q`: the best tried action and its va
 untried actions (a value of 0 = untried, Algorithm 1) and of actions with Q >= 0."""
 
 import math
+import time
 from collections import namedtuple
 from dataclasses import dataclass
 
@@ -38,14 +39,15 @@ from numba import njit
 
 from ..problem.bounds import accel_bounds_arrays, far_ok
 from ._levels import RANGE_TOL, grid_delta, level_floor
-from .base import Capabilities
+from .base import Capabilities, failed, unposable
+from .settings import invalid_settings
 from .nigm import nigm_kernel   # the prior knowledge of section 5.1 step 3 is NIGM's profile
 
 BYTES_PER_ENTRY = 4    # one float32 per action of a visited state (the tried flag is its bit pattern)
 BYTES_PER_STATE = 28   # the dense per-state record of `store_new` (STATE)
 INITIAL_POOL = 1 << 20  # action values allocated at start (at least 4 episodes' worth, `headroom`); grown by half
 
-SUCCESS, VIOLATION = 1, 2
+ONGOING, SUCCESS, VIOLATION = 0, 1, 2          # the outcome of a step (`transition`) or an episode
 TIES_RANDOM, TIES_LOWEST, TIES_HIGHEST = 0, 1, 2
 TIES = ("random", "lowest", "highest")        # the `ties` settings, in the order of the constants
 TERMINAL_TESTS = ("actions", "states")        # the `terminal_test` settings (section 5.1 step 3)
@@ -274,6 +276,23 @@ def build_mdp(problem, M, terminal, terminal_test="actions"):
     return GridMDP(problem.s, delta, M, problem.kernel_args, T, kT, *prior, info)
 
 
+def posed_mdp(solver, problem, terminal, terminal_test="actions"):
+    """How every grid solver's solve starts: its settings check, the checks of the path and of rest
+    (`unposable`: computes the MVC, counted in the build time) and the grid MDP on `levels` levels.
+    Returns (mdp, t0), t0 the start of the build time, or (a failed Solution, None)."""
+    bad = invalid_settings(solver, problem)
+    if bad is not None:
+        return bad, None
+    t0 = time.perf_counter()
+    bad = unposable(solver.name, problem)
+    if bad is not None:
+        return bad, None
+    try:
+        return build_mdp(problem, int(solver.settings.levels), terminal, terminal_test), t0
+    except ValueError as exc:
+        return failed(solver.name, problem, "failed", str(exc), build_time=time.perf_counter() - t0), None
+
+
 # --- random numbers: xorshift64*, deterministic in any process -------------------------------
 @njit(cache=True)
 def rng_new(seed):
@@ -327,6 +346,7 @@ def store_new(N, M, capacity):
     return S, np.zeros(capacity, np.float32)
 
 
+@njit(cache=True)
 def headroom(N, M):
     """Action values two episodes (an exploration and its exploitation) can at most allocate: every
     state of both new, each with M + 1 actions. The learning loop starts an episode only with this
@@ -419,6 +439,22 @@ def violates(k, i, S, negative_counts):
     """Step 7 at an allocated state: no action, or (IQL/IAVRL) every action negative."""
     r = S[k, i]
     return r.w == 0 or (negative_counts and r.untried == 0 and r.bestq < 0.0)
+
+
+@njit(cache=True, inline="always")
+def transition(k, i, a, g, S, Q, fill, negative_counts):
+    """Steps 6-7 for action a of an allocated state (k, i): (j, outcome), j the next level and the
+    outcome SUCCESS if the step reaches or crosses the terminal set, VIOLATION if the next state
+    violates (`violates`; it is allocated on its first visit), else ONGOING."""
+    jlo = S[k, i].lo
+    j = jlo + a
+    if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, g.T, g.kT):
+        return j, SUCCESS
+    if S[k + 1, j].off < 0:
+        visit(k + 1, j, g, S, Q, fill)
+    if violates(k + 1, j, S, negative_counts):
+        return j, VIOLATION
+    return j, ONGOING
 
 
 @njit(cache=True)

@@ -27,10 +27,9 @@ import numpy as np
 from numba import njit
 
 from ._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, INITIAL_POOL, LEARNER_CAPABILITIES, SUCCESS, TERMINAL_TESTS,
-                    TIES, TIES_LOWEST, TIES_RANDOM, build_mdp, grown, headroom, pair_ok, profile, rng_new, set_prior,
+                    TIES, TIES_LOWEST, TIES_RANDOM, grown, headroom, pair_ok, posed_mdp, profile, rng_new, set_prior,
                     store_new, violates, visit, visited_states)
-from .base import Settings, Solution, Solver, failed, unposable
-from .settings import invalid_settings
+from .base import Settings, Solution, Solver, failed
 
 CONV_UNCHANGED, CONV_NO_BETTER, CONV_FIXED_POINT = 0, 1, 2
 CONVERGENCE = {"unchanged": CONV_UNCHANGED, "no-better": CONV_NO_BETTER, "fixed-point": CONV_FIXED_POINT}
@@ -92,7 +91,7 @@ def next_episode(run, loop, g, Q):
     if r.episode >= loop.max_episodes:
         r.stop = MAX_EPISODES
         return False
-    if Q.size - run.fill[0] < 2 * g.s.size * (g.M + 1):
+    if Q.size - run.fill[0] < headroom(g.s.size, g.M):
         r.stop = POOL_FULL
         return False
     r.episode += 1
@@ -112,23 +111,34 @@ def explored(run, loop, outcome, K):
 
 
 @njit(cache=True)
-def exploited(run, g, outcome, K):
-    """After the exploitation of step 8: its return (24) in levels (-1 if it violated) on the
-    learning curve, the latest and best feasible profiles, and the runs of step 9: `same` counts
-    the exploitations in a row with the same return (as `last`), `run_start` where that run began."""
+def _keep(run, g, outcome, K):
+    """An exploitation's outcome: its return (24) in levels (-1 if it violated) and, if feasible,
+    its profile as the latest feasible one and, if better, the best."""
     r = run.rec[0]
     r.outcome, r.K = outcome, K
     r.steps += K + 1
     ret = profile(run.path, K, g.T, run.trial) if outcome == SUCCESS else -1
-    run.curve_ep[r.n_curve] = r.episode
-    run.curve_ret[r.n_curve] = ret
-    r.n_curve += 1
     if ret >= 0:
         copy_into(run.levels, run.trial)
         if ret > r.best:
-            r.best, r.best_episode, r.since_best = ret, r.episode, -1
+            r.best, r.best_episode, r.since_best = ret, r.episode, 0
             copy_into(run.best_levels, run.trial)
-    r.since_best += 1
+    return ret
+
+
+@njit(cache=True)
+def exploited(run, g, outcome, K):
+    """After the exploitation of step 8 (`_keep`): its return on the learning curve, and the runs
+    of step 9: `same` counts the exploitations in a row with the same return (as `last`),
+    `run_start` where that run began, `since_best` those since the best."""
+    r = run.rec[0]
+    best = r.best
+    ret = _keep(run, g, outcome, K)
+    run.curve_ep[r.n_curve] = r.episode
+    run.curve_ret[r.n_curve] = ret
+    r.n_curve += 1
+    if r.best == best:
+        r.since_best += 1
     if ret >= 0 and ret == r.last:
         r.same += 1
     else:
@@ -157,21 +167,14 @@ def window_passed(run, loop):
 
 @njit(cache=True)
 def finished(run, g, outcome, K):
-    """After the final exploitation (the policy the run ends with): its outcome and, if it is
-    feasible, its profile as the run's result; a point of the learning curve at the last episode."""
+    """After the final exploitation (the policy the run ends with, `_keep`): its outcome and, if it
+    is feasible, its profile as the run's result; a point of the learning curve at the last episode."""
     r = run.rec[0]
-    r.outcome, r.K = outcome, K
-    r.steps += K + 1
-    ret = profile(run.path, K, g.T, run.trial) if outcome == SUCCESS else -1
+    ret = _keep(run, g, outcome, K)
     if r.n_curve == 0 or run.curve_ep[r.n_curve - 1] != r.episode:
         r.n_curve += 1
     run.curve_ep[r.n_curve - 1] = r.episode    # (at the episode of the last exploitation: replaces it, the
     run.curve_ret[r.n_curve - 1] = ret         # same unless that exploitation learned)
-    if ret >= 0:
-        copy_into(run.levels, run.trial)
-        if ret > r.best:
-            r.best, r.best_episode = ret, r.episode
-            copy_into(run.best_levels, run.trial)
 
 
 @njit(cache=True)
@@ -269,17 +272,9 @@ class GridLearner(Solver):
 
     def solve(self, problem) -> Solution:
         st = self.settings
-        bad = invalid_settings(self, problem)
-        if bad is not None:
-            return bad
-        t0 = time.perf_counter()
-        bad = unposable(self.name, problem)   # computes the MVC, counted in the build time
-        if bad is not None:
-            return bad
-        try:
-            mdp = build_mdp(problem, int(st.levels), "prior" if st.prior else "braking", st.terminal_test)
-        except ValueError as exc:
-            return failed(self.name, problem, "failed", str(exc), build_time=time.perf_counter() - t0)
+        mdp, t0 = posed_mdp(self, problem, "prior" if st.prior else "braking", st.terminal_test)
+        if t0 is None:
+            return mdp
         t1 = time.perf_counter()
         run, Q, S = self.learn(st, mdp)
         t2 = time.perf_counter()
@@ -299,7 +294,7 @@ class GridLearner(Solver):
         S, Q = store_new(N, M, max(INITIAL_POOL, 2 * headroom(N, M)))
         begin(run, loop, g, S, Q, mdp.prior, float(st.prior_reward), float(st.prior_penalty))
         rec, chunk, t0 = run.rec[0], 64, time.perf_counter()
-        while rec["stop"] in (0, POOL_FULL):
+        while rec["stop"] in (RUNNING, POOL_FULL):
             rec["stop"] = RUNNING
             Q = grown(Q, int(run.fill[0]), 2 * headroom(N, M))
             ta = time.perf_counter()

@@ -16,10 +16,9 @@ import numpy as np
 from numba import njit
 
 from . import _grid
-from ._grid import LEARNER_CAPABILITIES, build_mdp
+from ._grid import LEARNER_CAPABILITIES, posed_mdp
 from ._nrt import njit_without_refcounts, without_refcounts
-from .base import Settings, Solution, Solver, failed, register, unposable
-from .settings import invalid_settings
+from .base import Settings, Solution, Solver, failed, register
 
 
 # inlined into `backward_pass` (numba IR, so under its flags, which are action_range's: none): a call
@@ -143,17 +142,9 @@ class GridDP(Solver):
 
     def solve(self, problem) -> Solution:
         st = self.settings
-        bad = invalid_settings(self, problem)
-        if bad is not None:
-            return bad
-        t0 = time.perf_counter()
-        bad = unposable(self.name, problem)   # computes the MVC, counted in the build time
-        if bad is not None:
-            return bad
-        try:
-            mdp = build_mdp(problem, int(st.levels), st.terminal)
-        except ValueError as exc:
-            return failed(self.name, problem, "failed", str(exc), build_time=time.perf_counter() - t0)
+        mdp, t0 = posed_mdp(self, problem, st.terminal)
+        if t0 is None:
+            return mdp
         t1 = time.perf_counter()
         L, value = grid_dp_kernel(mdp.s, mdp.delta, mdp.M, mdp.args, mdp.T, mdp.kT, st.objective == "time")
         t2 = time.perf_counter()

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from ._grid import (SUCCESS, TIES_RANDOM, VIOLATION, greedy, hits_terminal, pick_nonnegative, pick_untried,
-                    rng_uniform, set_q, violates, visit)
+from ._grid import (ONGOING, SUCCESS, TIES_RANDOM, VIOLATION, greedy, pick_nonnegative, pick_untried, rng_uniform,
+                    set_q, transition)
 from ._learn import (CONV_FIXED_POINT, GridLearner, LearnerSettings, exploited, explored, finished, fully_tried,
                      next_episode, stop_converged, window_passed)
 from ._nrt import njit_without_refcounts
@@ -47,15 +47,8 @@ def episode(g, hp, run, S, Q, explore, learn):
     while True:
         run.path[k] = i
         a = choose(k, i, S, Q, hp, p, ties, run.rng)
-        jlo = S[k, i].lo
-        j = jlo + a
-        if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, g.T, g.kT):
-            outcome = SUCCESS
-            break
-        if S[k + 1, j].off < 0:                # first visit: allocate its block
-            visit(k + 1, j, g, S, Q, run.fill)
-        if violates(k + 1, j, S, True):
-            outcome = VIOLATION
+        j, outcome = transition(k, i, a, g, S, Q, run.fill, True)
+        if outcome != ONGOING:
             break
         k, i = k + 1, j
     if learn:

@@ -32,10 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ._grid import (SUCCESS, TIES, TIES_HIGHEST, VIOLATION, greedy, hits_terminal, is_tried, pick_untried,
-                    rng_uniform, set_q, violates, visit)
-from ._learn import (CONV_FIXED_POINT, GridLearner, LearnerSettings, exploited, explored, finished,
-                     fully_tried, next_episode, stop_converged, window_passed)
+from ._grid import ONGOING, SUCCESS, TIES, TIES_HIGHEST, greedy, is_tried, pick_untried, rng_uniform, set_q, transition
+from ._learn import GridLearner, LearnerSettings, exploited, explored, finished, next_episode, stop_converged
+from .iavrl import converged   # step 9: iavrl's tests (no-better by default here: IAVRLPlusSettings)
 from ._nrt import njit_without_refcounts
 from .base import register
 
@@ -111,15 +110,8 @@ def episode(g, hp, run, S, Q, explore, learn):
     while True:
         path[k] = i
         a = choose(k, i, S, Q, hp, delta, p, ties, run.rng, k + 2 >= g.s.size)
-        jlo = S[k, i].lo
-        j = jlo + a
-        if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, g.T, g.kT):
-            outcome = SUCCESS
-            break
-        if S[k + 1, j].off < 0:                # first visit: allocate its block
-            visit(k + 1, j, g, S, Q, run.fill)
-        if violates(k + 1, j, S, True):
-            outcome = VIOLATION
+        j, outcome = transition(k, i, a, g, S, Q, run.fill, True)
+        if outcome != ONGOING:
             break
         k, i = k + 1, j
     if learn:
@@ -141,16 +133,6 @@ def episode(g, hp, run, S, Q, explore, learn):
                 im, jm = path[m], path[m + 1]
                 _raise_q(m, im, jm - S[m, im].lo, (im + jm) * delta + discounted, S, Q)
     return outcome, k
-
-
-@njit(cache=True)
-def converged(run, loop, S):
-    """Step 9: by default no exploitation has beaten the best return for `patience` exploitations;
-    or the return unchanged, or iavrl's fixed point."""
-    if loop.convergence == CONV_FIXED_POINT:
-        r = run.rec[0]
-        return r.last >= 0 and fully_tried(run.path, r.K, S)
-    return window_passed(run, loop)
 
 
 @njit(cache=True)

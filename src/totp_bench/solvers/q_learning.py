@@ -1,55 +1,58 @@
 """q-learning: classical Q-learning (paper section 3, Algorithm 1, eq. 15) on the grid MDP of the
-learners (`_grid`), the baseline IQL and IAVRL improve on.
+learners (`_grid`), the baseline IQL and IAVRL improve on; its update (15), episode and loop serve
+iql too (iql.py), with the two changes of section 5.1 as switches of `Hyper`.
 
 Differences from IQL: no prior knowledge by default (all Q start at zero, Algorithm 1), the
-exploration picks any action of the range (negative ones are not neglected: `choose`) and a state
-counts as violating only when its limits do (not when all its actions are negative). The terminal
-set, the reward and penalty (23), the exploitation of step 8 and the convergence test of step 9 are
-the same as IQL's, so the three learners differ only in what the paper changes."""
+exploration picks any action of the range (IQL's step 5 neglects negative ones: `choose`) and a
+state counts as violating only when its limits do (IQL's step 7 adds "every action negative":
+`negative_counts`). The terminal set, the reward and penalty (23), the exploitation of step 8 and
+the convergence test of step 9 are the same as IQL's, so the learners differ only in what the
+paper changes."""
 
 from collections import namedtuple
 from dataclasses import dataclass
 
 from numba import njit
 
-from ._grid import SUCCESS, VIOLATION, greedy, hits_terminal, max_q, rng_below, rng_uniform, set_q, violates, visit
+from ._grid import (ONGOING, SUCCESS, greedy, max_q, pick_nonnegative, rng_below, rng_uniform, set_q,
+                    transition)
 from ._learn import (GridLearner, LearnerSettings, exploited, explored, finished, next_episode, stop_converged,
                      window_passed)
 from ._nrt import njit_without_refcounts
 from .base import register
 
-Hyper = namedtuple("Hyper", "alpha gamma mu p_explore ties exploit_ties")
+Hyper = namedtuple("Hyper", "alpha gamma mu p_explore ties exploit_ties neglect_negative negative_counts")
+# neglect_negative: step 5 of IQL (an exploring step skips actions with Q < 0); negative_counts:
+# step 7 of IQL (a state whose actions are all negative violates). Both false in Algorithm 1.
 
 
 @njit(cache=True, inline="always")
-def choose(k, i, S, Q, p_explore, ties, rng):
-    """Algorithm 1's epsilon-greedy: with probability p_explore any action of the range, else the
+def choose(k, i, S, Q, hp, p_explore, ties, rng):
+    """Epsilon-greedy: with probability p_explore a random action of the range (Algorithm 1) or,
+    neglect_negative (IQL step 5), a random one with Q >= 0 (greedy if there is none); else the
     greedy one."""
     if p_explore > 0.0 and rng_uniform(rng) < p_explore:
-        return rng_below(rng, S[k, i].w)
+        if not hp.neglect_negative:
+            return rng_below(rng, S[k, i].w)
+        a = pick_nonnegative(k, i, S, Q, rng)
+        if a >= 0:
+            return a
     return greedy(k, i, S, Q, ties, rng)
 
 
 @njit_without_refcounts(cache=True)     # the step loop: no reference counting (_nrt.py)
 def episode(g, hp, run, S, Q, explore, learn):
-    """One episode of Algorithm 1 from (0, 0), each step updated by (15): Q(S_k, A_k) += alpha
-    (R_{k+1} + gamma max_A Q(S_{k+1}, A) - Q(S_k, A_k)), R of (23); at a terminal or violating next
-    state there is no future (max Q = 0). Returns (outcome, K)."""
+    """One episode from (0, 0), each step updated by (15): Q(S_k, A_k) += alpha (R_{k+1} + gamma
+    max_A Q(S_{k+1}, A) - Q(S_k, A_k)), R of (23); at a terminal or violating next state there is
+    no future (max Q = 0). Returns (outcome, K)."""
     p = hp.p_explore if explore else 0.0
     ties = hp.ties if explore else hp.exploit_ties
     k, i = 0, 0
     while True:
         run.path[k] = i
-        a = choose(k, i, S, Q, p, ties, run.rng)
-        jlo = S[k, i].lo
-        j = jlo + a
-        if hits_terminal(k, i, j, jlo, jlo + S[k, i].w - 1, g.T, g.kT):
-            outcome = SUCCESS
-            break
-        if S[k + 1, j].off < 0:                # first visit: allocate its block
-            visit(k + 1, j, g, S, Q, run.fill)
-        if violates(k + 1, j, S, False):
-            outcome = VIOLATION
+        a = choose(k, i, S, Q, hp, p, ties, run.rng)
+        j, outcome = transition(k, i, a, g, S, Q, run.fill, hp.negative_counts)
+        if outcome != ONGOING:
             break
         if learn:
             q = Q[S[k, i].off + a]
@@ -64,7 +67,7 @@ def episode(g, hp, run, S, Q, explore, learn):
 
 @njit(cache=True)
 def converged(run, loop):
-    """Step 9 (IQL's): "the return is no longer updated" over `patience` exploitations."""
+    """Step 9 (as IQL's): "the return is no longer updated" over `patience` exploitations."""
     return window_passed(run, loop)
 
 
@@ -106,5 +109,8 @@ class QLearning(GridLearner):
     learn_kernel = staticmethod(learn_kernel)
     exploit_kernel = staticmethod(exploit_kernel)
 
+    neglect_negative = False           # step 5: exploring steps skip negative actions (IQL)
+
     def hyper(self, st, g):
-        return Hyper(float(st.alpha), float(st.gamma), float(st.mu), self.p_explore(st), *self.ties(st))
+        return Hyper(float(st.alpha), float(st.gamma), float(st.mu), self.p_explore(st), *self.ties(st),
+                     self.neglect_negative, self.negative_counts)
