@@ -1,16 +1,63 @@
-"""What the benchmark scripts share: the repository they live in and the commit of its code."""
+"""What the benchmark scripts share: the repository they live in, the commit of its code, and the one
+writer of their committed results (results/NAME/NAME.md and .csv, each naming the commit)."""
 
 import subprocess
+import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+CODE = ("src", "benchmarks")   # the code a benchmark's figures depend on
+
+
+def _git(*args) -> str:
+    out = subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, timeout=10)
+    return out.stdout.strip() if out.returncode == 0 else ""
 
 
 def commit() -> str:
     """The short hash of the repository's HEAD (every result says which code made it), or "unknown"."""
     try:
-        out = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, timeout=10)
-        return out.stdout.strip() or "unknown"
+        return _git("rev-parse", "--short", "HEAD") or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+
+def code_commit() -> str:
+    """commit(), with "+dirty" when src/ or benchmarks/ differ from it (uncommitted or untracked
+    files): then the figures were not made by the commit named."""
+    head = commit()
+    try:
+        dirty = _git("status", "--porcelain", "--", *CODE)
+    except (OSError, subprocess.SubprocessError):
+        return head
+    return head + ("+dirty" if dirty else "")
+
+
+def source_line(script: str, argv=None, stamp=None) -> str:
+    """One line saying what made a result: the command (SCRIPT and `argv`, else this process's
+    arguments), the commit (`stamp`, else code_commit()), the CPU, the date and the versions."""
+    from totp_bench.provenance import provenance
+    prov = provenance()
+    args = " ".join(sys.argv[1:] if argv is None else argv)
+    cmd = f"python benchmarks/{script}" + (f" {args}" if args else "")
+    return (f"Made by `{cmd}` at commit {stamp or code_commit()}; {prov['cpu']}, {prov['date_utc']}; versions "
+            + ", ".join(f"{k} {v}" for k, v in prov["versions"].items()) + ".")
+
+
+def write_results(name: str, title: str, body: str, frame=None, script: str | None = None, out=None) -> Path:
+    """Write results/NAME/NAME.md: "# TITLE (benchmarks/SCRIPT, commit C)", the source line, then
+    BODY (markdown); with `frame` (a pandas DataFrame), also NAME.csv, each row with a commit
+    column. `out` replaces the folder results/NAME (a trial run). Prints the markdown; returns the
+    folder."""
+    from totp_bench.atomic import write_frame, write_text
+    script = script or Path(sys.argv[0]).name
+    folder = Path(out) if out is not None else REPO / "results" / name
+    stamp = code_commit()
+    text = f"# {title} (benchmarks/{script}, commit {stamp})\n\n{source_line(script, stamp=stamp)}\n\n{body.strip()}\n"
+    if frame is not None:
+        frame = frame.assign(commit=stamp)
+        write_frame(folder / f"{name}.csv", frame)
+        text += f"\nThe rows as CSV: [{name}.csv]({name}.csv).\n"
+    write_text(folder / f"{name}.md", text)
+    print(text)
+    return folder

@@ -35,13 +35,13 @@ from totp_bench.problem.profile import execution_time
 from totp_bench.problem.scenario import Scenario, build, load_scenario_path
 from totp_bench.reports.markdown import header, table
 from totp_bench.solvers import make_solver
-from _bench import REPO, commit
+from _bench import REPO, code_commit
 
 TOL = 0.5
 SOLVERS = ("ni-like", "reachability", "toppra", "socp", "scp", "casadi", "nigm", "grid-dp", "iavrl-plus",
            "q-learning", "iql", "iavrl")
 SLOW_LEARNERS = ("q-learning", "iql", "iavrl")
-COMMIT = commit()   # every row says which code made it (rows of parts not rerun are kept)
+COMMIT = code_commit()   # every row says which code made it, "+dirty" if uncommitted (rows of parts not rerun are kept)
 ONE_JOINT = REPO / "tests" / "data" / "one_joint"
 
 

@@ -1,6 +1,7 @@
 """Speed of the convex and NLP solvers (issue 3): socp, scp and casadi at N = 527 on the convex
 scenario (constant torque, Coulomb friction) and the full one (speed-dependent torque, full
-friction). Prints a markdown table; run with `python benchmarks/bench_convex_nlp.py`.
+friction). Run with `python benchmarks/bench_convex_nlp.py [--out DIR]` (writes
+results/convex-nlp/convex-nlp.md and .csv, naming the commit).
 
 "cold" = the first solve of a problem in this process (socp: cvxpy canonicalisation of that
 problem; casadi: building the NLP graph of that shape; scp: its socp start compiles); "warm" =
@@ -8,12 +9,17 @@ the median of repeated solves with the compiled problem cached. The libraries ar
 a small one-joint problem first, so their import and first-call costs are not counted.
 Targets: socp < 0.3 s, scp < 3 s, casadi < 3 s at N = 527."""
 
+import argparse
+import sys
 from pathlib import Path
+
+import pandas as pd
 
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
 from totp_bench.caches import clear_all
+from _bench import write_results
 
 ONE_JOINT = Path(__file__).resolve().parents[1] / "tests" / "data" / "one_joint"
 SCENARIOS = {"convex": Scenario(torque="constant", friction="coulomb"), "full": Scenario()}
@@ -42,22 +48,28 @@ def notes(sol) -> str:
 
 
 def row(scenario, mode, sol, T_ref):
+    """(markdown line, csv row) of one solve."""
     T = execution_time(sol.s, sol.sd)
     total = sol.computation_time
     ok = "yes" if total < TARGETS[sol.solver] else "NO"
-    return (f"| {scenario} | {sol.solver} | {mode} | {sol.status} | {sol.exact} | {T:.7f} | {(T - T_ref) / T_ref:+.2e} "
+    line = (f"| {scenario} | {sol.solver} | {mode} | {sol.status} | {sol.exact} | {T:.7f} | {(T - T_ref) / T_ref:+.2e} "
             f"| {sol.build_time:.3f} | {sol.solve_time:.3f} | {total:.3f} | {ok} | {notes(sol)} |")
+    return line, {"scenario": scenario, "solver": sol.solver, "mode": mode, "status": sol.status, "exact": sol.exact,
+                  "T [s]": T, "T vs NI-like": (T - T_ref) / T_ref, "build [s]": sol.build_time,
+                  "solve [s]": sol.solve_time, "total [s]": total, "< target": ok, "notes": notes(sol)}
 
 
 def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=None, help="write here instead of results/convex-nlp")
+    out = ap.parse_args().out
     small = build(Scenario(robot=str(ONE_JOINT), torque="speed-dependent", friction="none",
                            discretisation="uniform", points=50))
     for name in TARGETS:
         make_solver(name).solve(small)
-    print("| scenario | solver | mode | status | exact | T [s] | T vs NI-like | build [s] | solve [s] | total [s] "
-          "| < target | notes |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    summary = []
+    lines = ["| scenario | solver | mode | status | exact | T [s] | T vs NI-like | build [s] | solve [s] | total [s] "
+             "| < target | notes |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    rows, summary = [], []
     for scenario, sc in SCENARIOS.items():
         problem = build(sc)
         ni = make_solver("ni-like").solve(problem)
@@ -67,12 +79,19 @@ def main():
             for mode, fn in (("cold", cold), ("warm", warm)):
                 sol = fn(name, problem)
                 Ts[name] = execution_time(sol.s, sol.sd)
-                print(row(scenario, mode, sol, T_ni))
+                line, r = row(scenario, mode, sol, T_ni)
+                lines.append(line)
+                rows.append(r)
+                print(line, file=sys.stderr, flush=True)
         summary.append(f"- {scenario} (N = {problem.N}): NI-like T = {T_ni:.7f} s; "
                        f"|scp - casadi| / casadi = {abs(Ts['scp'] - Ts['casadi']) / Ts['casadi']:.1e}; "
                        f"|socp - casadi| / casadi = {abs(Ts['socp'] - Ts['casadi']) / Ts['casadi']:.1e}")
-    print()
-    print("\n".join(summary))
+    head = (f"cold: the first solve of the problem in this process (caches cleared); warm: the median of {REPEAT} "
+            "solves with the compiled problem cached. Targets at N = 527: "
+            + ", ".join(f"{k} < {v:g} s" for k, v in TARGETS.items()) + ".")
+    write_results("convex-nlp", "socp, scp and casadi at N = 527",
+                  head + "\n\n" + "\n".join(lines) + "\n\n" + "\n".join(summary), pd.DataFrame(rows),
+                  script=Path(__file__).name, out=out)
 
 
 if __name__ == "__main__":

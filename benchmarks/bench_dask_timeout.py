@@ -4,16 +4,20 @@ child per run), a local Dask cluster on 127.0.0.1 without --timeout (the job run
 and with it (a subprocess per run: Dask workers under a nanny are daemonic, so multiprocessing
 children are not allowed). Wall-clock per run, one worker / one job at a time.
 
-Run: python benchmarks/bench_dask_timeout.py"""
+Run: python benchmarks/bench_dask_timeout.py [--out DIR]   (writes results/dask-timeout/dask-timeout.md
+and .csv, naming the commit)"""
 
+import argparse
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
+import pandas as pd
 from distributed import LocalCluster
 
 from totp_bench.cli import main
+from _bench import write_results
 
 BASE = ["compare", "--solvers", "ni-like,reachability", "--points", "100", "--repeat", "6", "--quiet"]
 RUNS = 12
@@ -30,6 +34,9 @@ def timed(extra):
 
 
 def main_():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=None, help="write here instead of results/dask-timeout")
+    out = ap.parse_args().out
     cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
                            dashboard_address=None)
     addr = cluster.scheduler_address
@@ -37,11 +44,14 @@ def main_():
             ("Dask, no --timeout (in the worker)", timed(["--scheduler", addr])),
             ("Dask, --timeout 60 (subprocess per run)", timed(["--scheduler", addr, "--timeout", "60"]))]
     cluster.close()
-    print("| executor | wall-clock per run [s] |\n|---|---|")
-    for name, t in rows:
-        print(f"| {name} | {t:.2f} |")
-    print(f"\nOverhead of the timeout on Dask: {rows[2][1] - rows[1][1]:+.2f} s per run "
-          f"(against the local pool: {rows[2][1] - rows[0][1]:+.2f} s)")
+    body = (f"`totp-bench {' '.join(BASE)}` ({RUNS} runs), one worker / one job at a time; wall-clock per run.\n\n"
+            "| executor | wall-clock per run [s] |\n|---|---|\n"
+            + "".join(f"| {name} | {t:.2f} |\n" for name, t in rows)
+            + f"\nOverhead of the timeout on Dask: {rows[2][1] - rows[1][1]:+.2f} s per run "
+            f"(against the local pool: {rows[2][1] - rows[0][1]:+.2f} s)")
+    write_results("dask-timeout", "What enforcing --timeout costs per run", body,
+                  pd.DataFrame(rows, columns=["executor", "wall-clock per run [s]"]), script=Path(__file__).name,
+                  out=out)
 
 
 if __name__ == "__main__":

@@ -6,8 +6,10 @@ not counted), against casadi's T (IPOPT, one solve).
 Targets: T equal to casadi's to 1e-7 (relative) on every case; total time at most 5 ms at
 N = 527 and 20 ms at N = 2000 on the reference.
 
-Run: python benchmarks/bench_exact.py   (writes results/exact/exact.md and exact.csv)"""
+Run: python benchmarks/bench_exact.py [--out DIR]   (writes results/exact/exact.md and exact.csv, naming
+the commit)"""
 
+import argparse
 import statistics
 import sys
 from pathlib import Path
@@ -16,9 +18,8 @@ import pandas as pd
 
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
-from totp_bench.provenance import provenance
 from totp_bench.solvers import make_solver
-from _bench import REPO, commit
+from _bench import write_results
 
 CASES = {
     "reference, 527 selective": Scenario(),
@@ -43,7 +44,10 @@ def timed(solver, problem):
     return sols[-1], statistics.median(s.computation_time for s in sols)
 
 
-def main(out=REPO / "results" / "exact"):
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=None, help="write here instead of results/exact")
+    out = ap.parse_args().out
     rows = []
     for name, sc in CASES.items():
         p = build(sc)
@@ -60,17 +64,10 @@ def main(out=REPO / "results" / "exact"):
                      "casadi status": ref.status})
         print(rows[-1], file=sys.stderr)
     df = pd.DataFrame(rows)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    df.to_csv(out / "exact.csv", index=False)
-    prov = provenance()
     fmt = {"T [s]": "{:.9f}", "T / casadi - 1": "{:.1e}", "greedy T / T - 1": "{:.2e}", "certified gap": "{:.1e}",
            "greedy [ms]": "{:.2f}", "total [ms]": "{:.2f}"}
-    lines = ["# Exact reachability: the greedy pass, the interior point and its certificate", "",
-             f"benchmarks/bench_exact.py, median of {REPEAT} solves after {WARMUP} warm-ups; commit "
-             f"{commit()}, {prov['cpu']}, {prov['date_utc']}; versions "
-             + ", ".join(f"{k} {v}" for k, v in prov["versions"].items()) + "; settings: the defaults "
-             "(the Settings dataclasses: `totp-bench settings reachability`, `totp-bench settings casadi`)", "",
+    lines = [f"Median of {REPEAT} solves after {WARMUP} warm-ups; settings: the defaults (the Settings dataclasses: "
+             "`totp-bench settings reachability`, `totp-bench settings casadi`).", "",
              "| " + " | ".join(df.columns) + " |", "|" + "---|" * len(df.columns)]
     for _, r in df.iterrows():
         lines.append("| " + " | ".join(fmt.get(c, "{}").format(r[c]) for c in df.columns) + " |")
@@ -80,8 +77,8 @@ def main(out=REPO / "results" / "exact"):
     lines += ["", f"Targets: |T / casadi - 1| <= 1e-7 on every case: {'met' if worst <= 1e-7 else 'NOT met'} "
               f"(worst {worst:.1e}); total <= 5 ms at N = 527: {'met' if ref527 <= 5 else 'NOT met'} ({ref527:.2f} ms); "
               f"<= 20 ms at N = 2000: {'met' if ref2000 <= 20 else 'NOT met'} ({ref2000:.2f} ms)."]
-    (out / "exact.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results("exact", "Exact reachability: the greedy pass, the interior point and its certificate",
+                  "\n".join(lines), df, script=Path(__file__).name, out=out)
 
 
 if __name__ == "__main__":

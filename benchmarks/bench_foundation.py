@@ -1,19 +1,24 @@
 """Foundation speed figures (issue 2): building the reference problem, accel_bounds throughput,
-NI-like at N = 527. Prints a markdown table; run with `python benchmarks/bench_foundation.py`.
+NI-like at N = 527. Run with `python benchmarks/bench_foundation.py [--out DIR]` (writes
+results/foundation/foundation.md and foundation.csv, naming the commit; --out: another folder).
 
 Targets: build (IK + coefficients, N about 500) < 1 s; accel_bounds >= 1e7 evaluations/s
 (compiled caller, as the RL inner loop calls it); NI-like < 20 ms at N = 527."""
 
+import argparse
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from numba import njit
 
 from totp_bench.model import load_robot
 from totp_bench.problem.bounds import accel_bounds_arrays
 from totp_bench.problem.scenario import Scenario, build, load_scenario_path
 from totp_bench.solvers import make_solver
+from _bench import write_results
 
 
 @njit(cache=True)
@@ -50,6 +55,9 @@ def median_time(fn, repeat):
 
 
 def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=None, help="write here instead of results/foundation")
+    out = ap.parse_args().out
     build(Scenario())  # warm-up: numba compilation and caches are not part of the figure
     def fresh_build():
         robot = load_robot("gsk_rb03a1")
@@ -61,11 +69,12 @@ def main():
     n_eval = 5_000_000
     ks = rng.integers(0, pr.N, n_eval)
     sds = rng.uniform(0, 1, n_eval) * pr.sd_velocity_limit[ks]
-    _sweep(ks[:10], sds[:10], pr.kernel_args)
-    t_ab = median_time(lambda: _sweep(ks, sds, pr.kernel_args), 3)
+    args = pr.kernel_args[:11]   # the 11 arrays of accel_bounds_arrays (then the interpolation scheme's)
+    _sweep(ks[:10], sds[:10], args)
+    t_ab = median_time(lambda: _sweep(ks, sds, args), 3)
     delta = float(pr.sd_velocity_limit.max()) / 2000
-    _grid_sweep(2, 10, delta, pr.kernel_args)
-    t_grid = median_time(lambda: _grid_sweep(pr.N, 2000, delta, pr.kernel_args), 3)
+    _grid_sweep(2, 10, delta, args)
+    t_grid = median_time(lambda: _grid_sweep(pr.N, 2000, delta, args), 3)
     ni = make_solver("ni-like")
     pr.mvc  # noqa: B018  (compile)
     ni.solve(pr)
@@ -79,9 +88,10 @@ def main():
             ("accel_bounds, compiled caller, every state of the 527 x 2000 grid in order",
              f"{pr.N * 2001 / t_grid / 1e6:.1f} M evaluations/s", ">= 10 M/s"),
             ("NI-like at N = 527 (MVC + passes)", f"{t_ni * 1e3:.2f} ms", "< 20 ms")]
-    print("| what | measured | target |\n|---|---|---|")
-    for r in rows:
-        print(f"| {r[0]} | {r[1]} | {r[2]} |")
+    body = "Median of 5 builds, 3 sweeps, 20 NI-like solves, after a warm-up (numba compilation not counted).\n\n" \
+        + "| what | measured | target |\n|---|---|---|\n" + "".join(f"| {r[0]} | {r[1]} | {r[2]} |\n" for r in rows)
+    write_results("foundation", "Foundation speed figures", body,
+                  pd.DataFrame(rows, columns=["what", "measured", "target"]), script=Path(__file__).name, out=out)
 
 
 if __name__ == "__main__":

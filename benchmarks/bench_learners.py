@@ -1,6 +1,7 @@
 """Learner and grid-optimum figures (issues 4 and 12) on the reference problem (527 selective
-points, speed-dependent torque, full friction). Prints markdown tables; run with
-`python benchmarks/bench_learners.py [--seeds 10] [--iql-episodes 500000]`.
+points, speed-dependent torque, full friction). Run with
+`python benchmarks/bench_learners.py [--seeds 10] [--iql-episodes 500000] [--out DIR]` (writes
+results/learners/learners.md, the tables, and learners.csv, one row per run, naming the commit).
 
 Targets (issue 12): grid-dp on 527 x 2000 at most 0.15 s; iql, 500,000 episodes on 527 x 2000 at
 most 15 s on one core (printed with its ns per step); iavrl-plus on 527 x 2000 with prior at least
@@ -11,19 +12,31 @@ excluded by a warm-up run."""
 
 import argparse
 import statistics
-import time
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
+from _bench import write_results
 
 
-def table(title, header, rows):
-    print(f"\n{title}\n\n| " + " | ".join(header) + " |\n|" + "---|" * len(header))
-    for r in rows:
-        print("| " + " | ".join(str(x) for x in r) + " |")
+def table(title, header, rows) -> str:
+    return (f"## {title}\n\n| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n"
+            + "".join("| " + " | ".join(str(x) for x in r) + " |\n" for r in rows))
+
+
+def run_rows(label, runs, grid_return):
+    """One csv row per run: what the tables average."""
+    return [{"run": label, "seed": k, "status": sol.status,
+             "computation time [s]": sol.computation_time, "solve [s]": sol.solve_time,
+             "return % of grid-dp": 100 * np.sum(sol.sd) / grid_return if sol.ok else float("nan"),
+             "T [s]": execution_time(sol.s, sol.sd) if sol.ok else float("nan"),
+             "episodes": sol.extras["episodes"], "first success": sol.extras["first_success_episode"],
+             "converged": sol.extras["converged"], "convergence episode": sol.extras["convergence_episode"],
+             "steps": sol.extras.get("steps")} for k, sol in enumerate(runs)]
 
 
 def grid_dp_figures(problem, levels, repeat=5):
@@ -79,30 +92,36 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--iql-episodes", type=int, default=500_000)
+    ap.add_argument("--out", default=None, help="write here instead of results/learners")
     args = ap.parse_args()
     problem = build(Scenario())
     dp = {M: grid_dp_figures(problem, M) for M in (500, 2000)}
-    table("grid-dp on the reference problem (median of 5 runs, build + solve)",
-          ("grid", "objective", "time [s]", "return G", "execution time T [s]", "target"),
-          [(f"527 x {M}", obj, f"{t:.3f}", f"{np.sum(sol.sd):.4f}", f"{execution_time(sol.s, sol.sd):.5f}",
-            "<= 0.15 s" if M == 2000 else "") for M in dp for obj, (sol, t) in dp[M].items()])
+    parts = [table("grid-dp on the reference problem (median of 5 runs, build + solve)",
+                   ("grid", "objective", "time [s]", "return G", "execution time T [s]", "target"),
+                   [(f"527 x {M}", obj, f"{t:.3f}", f"{np.sum(sol.sd):.4f}", f"{execution_time(sol.s, sol.sd):.5f}",
+                     "<= 0.15 s" if M == 2000 else "") for M in dp for obj, (sol, t) in dp[M].items()])]
     G = {M: np.sum(dp[M]["return"][0].sd) for M in dp}
 
-    rows = []
+    rows, per_run = [], []
     for name, M, prior in (("iavrl-plus", 2000, True), ("iavrl", 2000, True), ("iavrl", 2000, False),
                            ("iavrl", 500, True), ("iavrl", 500, False)):
         runs = learner_runs(problem, name, M, args.seeds, prior=prior)
         s = summary(runs, G[M])
         worst = min(100 * np.sum(r.sd) / G[M] for r in runs if r.ok) if any(r.ok for r in runs) else float("nan")
-        rows.append(learner_row(f"{name} 527 x {M}, {'prior' if prior else 'no prior'} (worst seed {worst:.2f} %)", s))
+        label = f"{name} 527 x {M}, {'prior' if prior else 'no prior'}"
+        rows.append(learner_row(f"{label} (worst seed {worst:.2f} %)", s))
+        per_run += run_rows(label, runs, G[M])
     iql = learner_runs(problem, "iql", 2000, 1, max_episodes=args.iql_episodes, patience=0)[0]
     rows.append(learner_row(f"iql 527 x 2000, all {args.iql_episodes:,} episodes (1 seed): "
                             f"{1e9 * iql.solve_time / iql.extras['steps']:.0f} ns a step", summary([iql], G[2000])))
-    table(f"Learners on the reference problem (means over {args.seeds} seeds; return as % of grid-dp's max-return "
-          "optimum on the same grid)",
-          ("run", "computation time [s]", "return % of grid-dp", "T [s]", "episodes", "first success", "converged",
-           "convergence episode", "Q entries (max)", "Q store + summaries [MB]"), rows)
-    print(f"\nmachine: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, one core")
+    per_run += run_rows(f"iql 527 x 2000, prior, all {args.iql_episodes:,} episodes", [iql], G[2000])
+    parts.append(table(f"Learners on the reference problem (means over {args.seeds} seeds; return as % of grid-dp's "
+                       "max-return optimum on the same grid)",
+                       ("run", "computation time [s]", "return % of grid-dp", "T [s]", "episodes", "first success",
+                        "converged", "convergence episode", "Q entries (max)", "Q store + summaries [MB]"), rows))
+    write_results("learners", "Learners and the grid optimum on the reference problem",
+                  "One core; computation time = build + solve, numba compilation excluded by a warm-up run.\n\n"
+                  + "\n".join(parts), pd.DataFrame(per_run), script=Path(__file__).name, out=args.out)
 
 
 if __name__ == "__main__":

@@ -111,7 +111,7 @@ def run_dir(tmp_path_factory):
     (lambda df: df.assign(t=df.t * 1.01), "but (s, sd) imply"),
 ])
 def test_check_refuses_a_t_column_that_is_not_the_profiles(edit, expected, run_dir, tmp_path, capsys):
-    df = pd.read_csv(run_dir / "trajectory.csv")
+    df = pd.read_csv(run_dir / "trajectory.csv", comment="#")
     edit(df).to_csv(tmp_path / "t.csv", index=False)
     assert main(["check", str(tmp_path / "t.csv")]) == 2
     err = capsys.readouterr().err
@@ -192,9 +192,14 @@ def test_a_child_whose_parent_is_gone_ends_quietly(capfd):
     import multiprocessing as mp
     from totp_bench.experiments.executors import _child
     from totp_bench.experiments.jobs import Job
+    import signal
     recv, send = mp.Pipe(duplex=False)
     recv.close()
-    _child(send, Job("ni-like", discretisation="uniform", points=40), False)
+    before = signal.getsignal(signal.SIGINT)
+    try:
+        _child(send, Job("ni-like", discretisation="uniform", points=40), False)
+    finally:   # _child ignores SIGINT, as a child should: not this process (its subprocesses would inherit it)
+        signal.signal(signal.SIGINT, before)
     assert "Traceback" not in capfd.readouterr().err
 
 

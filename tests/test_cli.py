@@ -23,7 +23,7 @@ def test_run_writes_the_result_files(tmp_path):
     row = summary.iloc[0]
     assert row.solver == "ni-like" and row.points == 527 and row.status == "feasible"
     assert row.execution_time == pytest.approx(0.42239, rel=1e-4)
-    traj = pd.read_csv(out / "trajectory.csv")
+    traj = pd.read_csv(out / "trajectory.csv", comment="#")     # after its '#' header
     assert len(traj) == 527 and list(traj.columns[:4]) == ["t", "s", "sd", "sdd"]
     assert traj.t.iloc[-1] == pytest.approx(row.execution_time)
     assert {"tau_6", "tau_max_6", "qdd_1"} <= set(traj.columns)

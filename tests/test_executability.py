@@ -125,7 +125,9 @@ def test_a_violating_profile_is_caught_at_its_segment_and_joint(reference_proble
     away = np.r_[0:k - 2, k + 2:p.N - 1]
     # elsewhere only the sample times move (T changed): no violation beyond the unperturbed profile's
     assert rep.segment_pct[away].max() <= base.segment_pct.max() * 1.5 + 1e-6 < 0.1
-    assert "executable at 1 kHz: no" in rep.verdict() and f"segment {rep.worst['segment']}" in rep.verdict()
+    v = rep.verdict()
+    assert v.startswith("limits at 1 kHz: torque ") and "; executable: no (tolerance 0.5 %; use --certify 0.5)" in v
+    assert f"segment {rep.worst['segment']})" in v and f"joint {rep.worst['joint']} {rep.worst['what']}" in v
 
 
 # --- certified refinement ---------------------------------------------------------------------------
@@ -172,13 +174,13 @@ def test_run_writes_the_controller_file_and_check_reads_both(tmp_path, capsys):
     rc = main(["run", "--solver", "reachability", "--points", "60", "--scheme", "interpolation",
                "--certify", "0.5", "--out", str(out)])
     text = capsys.readouterr().out
-    assert rc == 0 and "executable at 1 kHz: yes" in text and "certified within 0.5 %" in text
+    assert rc == 0 and "; executable: yes (tolerance 0.5 %)" in text and "certified within 0.5 %" in text
     summary = pd.read_csv(out / "summary.csv")
     for col in ("scheme", "certified", "certify_tolerance_pct", "certify_rounds", "final_points",
                 "execution_time_uncertified"):
         assert col in summary.columns
-    ctrl = pd.read_csv(out / "trajectory_1000hz.csv")
-    grid = pd.read_csv(out / "trajectory.csv")
+    ctrl = pd.read_csv(out / "trajectory_1000hz.csv", comment="#")
+    grid = pd.read_csv(out / "trajectory.csv", comment="#")
     assert len(grid) == summary.final_points[0]
     assert np.allclose(np.diff(ctrl.t)[:-1], 1e-3) and ctrl.t.iloc[-1] == pytest.approx(summary.execution_time[0])
     assert {"q_1", "qd_6", "qdd_3", "tau_2", "tau_max_6"} <= set(ctrl.columns)
@@ -191,16 +193,39 @@ def test_run_writes_the_controller_file_and_check_reads_both(tmp_path, capsys):
     assert rc == 0 and "scheme interpolation" in capsys.readouterr().out
 
 
-def test_run_prints_the_verdict_when_not_executable(tmp_path, capsys):
+def _verdict_line(text):
+    """The one line of run's output with a violation figure (issue 19, item 7)."""
+    lines = [l for l in text.splitlines() if " % over" in l or "violation" in l]
+    assert len(lines) == 1, lines
+    return lines[0].strip()
+
+
+def test_run_prints_one_verdict_naming_torque_and_speed(tmp_path, capsys):
     rc = main(["run", "--solver", "ni-like", "--points", "60", "--out", str(tmp_path)])
     text = capsys.readouterr().out
     assert rc == 0
-    line = next(l for l in text.splitlines() if "executable at 1 kHz" in l)
-    assert ": no (joint " in line and "exceeds its" in line and "use --certify 0.5" in line
-    assert not pd.read_csv(tmp_path / "summary.csv").executable[0]          # the same verdict in the file
+    line = _verdict_line(text)
+    summary = pd.read_csv(tmp_path / "summary.csv")
+    torque = summary.max_violation_pct[0]
+    assert line.startswith(f"limits at 1 kHz: torque {torque:.3g} % over, speed ")
+    assert "(worst: joint " in line and line.endswith("executable: no (tolerance 0.5 %; use --certify 0.5)")
+    assert not summary.executable[0]          # the same verdict in the file
     rc = main(["run", "--solver", "ni-like", "--points", "250", "--scheme", "interpolation", "--out", str(tmp_path)])
-    text = capsys.readouterr().out
-    assert rc == 0 and "executable at 1 kHz: yes" in text and pd.read_csv(tmp_path / "summary.csv").executable[0]
+    line = _verdict_line(capsys.readouterr().out)
+    assert rc == 0 and line.endswith("; executable: yes (tolerance 0.5 %)")
+    assert pd.read_csv(tmp_path / "summary.csv").executable[0]
+
+
+def test_the_verdict_names_the_speed_apart_from_the_torque(reference_problem):
+    """Interpolation on the reference: the speed limit is the worst (0.011 %), the torque below it."""
+    p = reference_problem.variant(scheme="interpolation")
+    rep = check_solution(p, make_solver("reachability").solve(p))
+    assert rep.worst["what"] == "speed" and 0 < rep.max_violation_pct < rep.max_speed_pct == rep.max_any_pct
+    v = rep.verdict(0.5)
+    assert v.startswith(f"limits at 1 kHz: torque {rep.max_violation_pct:.3g} % over, "
+                        f"speed {rep.max_speed_pct:.3g} % over")
+    assert v.endswith("; executable: yes (tolerance 0.5 %)")
+    assert rep.verdict(1e-4).endswith("; executable: no (tolerance 0.0001 %)")
 
 
 def test_a_controller_file_at_another_rate_reads_back_as_samples(tmp_path, capsys):

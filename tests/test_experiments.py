@@ -167,17 +167,18 @@ def test_reproduce_table1_small(tmp_path, monkeypatch):
 def test_check_and_plot_commands(tmp_path, capsys):
     run_dir = tmp_path / "run"
     assert main(["run", "--solver", "ni-like", "--points", "60", "--out", str(run_dir), "--no-check"]) == 0
-    assert main(["check", str(run_dir / "trajectory.csv")]) == 0
+    assert main(["check", str(run_dir / "trajectory.csv")]) == 1     # collocation: 65 % over between points
     out = capsys.readouterr().out
-    assert "max violation" in out and "at grid points" in out
-    traj = pd.read_csv(run_dir / "trajectory.csv")
+    assert "at grid points" in out and "executable: no (tolerance 0.5 %)" in out
+    assert main(["check", str(run_dir / "trajectory.csv"), "--tolerance", "100"]) == 0
+    traj = pd.read_csv(run_dir / "trajectory.csv", comment="#")
     traj["sd"] *= 1.1
     traj.to_csv(tmp_path / "stale.csv", index=False)
     assert main(["check", str(tmp_path / "stale.csv")]) == 2     # its t no longer matches (s, sd)
     assert "row 3: t = " in capsys.readouterr().err
     traj = traj.drop(columns="t")
     traj.to_csv(tmp_path / "fast.csv", index=False)
-    assert main(["check", str(tmp_path / "fast.csv")]) == 1      # 10 % too fast: violation found
+    assert main(["check", str(tmp_path / "fast.csv"), "--tolerance", "100"]) == 1      # 10 % too fast: 290 %
     bad = traj.copy()
     bad.loc[5, "s"] = bad.loc[4, "s"]
     bad.to_csv(tmp_path / "bad.csv", index=False)

@@ -15,7 +15,7 @@ from numba import njit
 
 from totp_bench.errors import SettingsError
 from totp_bench.solvers import make_solver, solver_class
-from totp_bench.solvers._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, action_range, build_mdp, grown,
+from totp_bench.solvers._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, PriorReading, action_range, build_mdp, grown,
                                       hits_terminal, is_tried, set_q, store_new, visit)
 from conftest import IAVRL_PCT_SEED0, grid_violations
 
@@ -287,8 +287,29 @@ def test_the_states_reading_of_the_terminal_set_starts_earlier_and_counts_its_no
     """Step 3 read literally (every state of the last part feasible) gives a longer terminal set
     than the default (every step an action) on the reference problem, and counts the steps of it
     that are not actions (measured at M = 2000: starts at point 313 against 505)."""
-    actions = build_mdp(reference_problem, 2000, "prior", "actions")
-    states = build_mdp(reference_problem, 2000, "prior", "states")
+    actions = build_mdp(reference_problem, 2000, "prior", PriorReading(test="actions"))
+    states = build_mdp(reference_problem, 2000, "prior", PriorReading(test="states"))
     assert states.kT < actions.kT and actions.info["terminal_non_actions"] == 0
     assert states.info["terminal_non_actions"] > 0
     assert np.array_equal(states.T[actions.kT:], actions.T[actions.kT:])
+
+
+def test_the_prior_readings_change_the_prior_as_they_say(reference_problem):
+    """The readings of section 5.1 step 3 besides the terminal test (PriorReading): which actions
+    carry a prior value, the limits NIGM plans under and its own grid (measured on the reference
+    problem at M = 500: the paper's reading puts values on most steps before the terminal set, some
+    negative; under the active limits the whole NIGM trajectory is feasible: terminal set from 0)."""
+    M = 500
+    paper = build_mdp(reference_problem, M, "prior")
+    k, i, j, sign = paper.prior
+    assert k.size > 0 and (sign < 0).any() and (sign > 0).any()
+    positive = build_mdp(reference_problem, M, "prior", PriorReading(actions="positive"))
+    assert np.array_equal(positive.prior[0], k[sign > 0]) and (positive.prior[3] > 0).all()
+    assert np.array_equal(positive.T, paper.T)
+    none = build_mdp(reference_problem, M, "prior", PriorReading(actions="none"))
+    assert all(a.size == 0 for a in none.prior) and np.array_equal(none.T, paper.T)
+    active = build_mdp(reference_problem, M, "prior", PriorReading(limits="active"))
+    assert active.kT == 0 and active.kT < paper.kT
+    own = build_mdp(reference_problem, M, "prior", PriorReading(levels=4 * M))
+    assert own.kT != paper.kT or not np.array_equal(own.prior[1], i)
+    assert (own.T[own.kT:] >= 0).all() and (own.T[own.kT:] <= M).all()

@@ -38,7 +38,8 @@ def home(tmp_path, monkeypatch):
     shutil.copy(locations.package_data() / "paths" / "puma560_tight_blends.toml", h / "paths" / "my_blends.toml")
     (h / "solvers").mkdir()
     (h / "solvers" / "nigm.toml").write_text("[settings]\nlevels = 77\n")
-    monkeypatch.setenv("TOTP_BENCH_HOME", os.pathsep.join([str(tmp_path / "missing"), str(h)]))
+    (tmp_path / "empty").mkdir()      # a folder of the search path with nothing in it
+    monkeypatch.setenv("TOTP_BENCH_HOME", os.pathsep.join([str(tmp_path / "empty"), str(h)]))
     return h
 
 

@@ -85,7 +85,7 @@ def test_check_robot_and_solvers_run(runs, capsys):
     for name, code in codes.items():
         row = pd.read_csv(out / name / "summary.csv").iloc[0]
         assert row.status in ("optimal", "feasible"), (name, row.status)
-        traj = pd.read_csv(out / name / "trajectory.csv")
+        traj = pd.read_csv(out / name / "trajectory.csv", comment="#")
         assert {"q_7", "tau_7", "tau_max_7"} <= set(traj.columns)
         last = traj.iloc[-1]                                 # at rest: the holding torque, within the limit
         assert last.sdd == 0.0 and all(abs(last[f"tau_{j}"]) <= last[f"tau_max_{j}"] for j in range(1, 8))

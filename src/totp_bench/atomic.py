@@ -1,9 +1,17 @@
-"""Files are written whole or not at all: into a temporary file beside the target, then renamed."""
+"""Files are written whole or not at all: into a temporary file beside the target, then renamed.
+Inside `together(folder)` a set of files (one run's) is all or nothing: each is staged as its
+temporary file, and they are renamed into place (and `discard`ed files removed) only when every
+one is written; a write that fails (a full disk) leaves the folder as it was."""
 
+import contextvars
 import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
+
+from .errors import TotpError
+
+_GROUP = contextvars.ContextVar("atomic_group", default=None)   # the staged (tmp, path) of together()
 
 
 @contextmanager
@@ -19,12 +27,18 @@ def atomic_open(path, mode="w", **kw):
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; results are for sharing
-        os.replace(tmp, path)
-    except BaseException:
+        group = _GROUP.get()
+        if group is None:
+            os.replace(tmp, path)
+        else:
+            group.append((tmp, path))    # renamed at the end of together()
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError) and not exc.filename:
+            exc.filename = str(path)    # a failed write names the file it was for
         raise
 
 
@@ -33,11 +47,74 @@ def write_text(path, text: str):
         fh.write(text)
 
 
-def write_frame(path, frame, exact_columns=()):
+def write_frame(path, frame, exact_columns=(), comments=()):
     """CSV with 10 significant digits; `exact_columns` (t, s and sd of a trajectory, which a check
-    re-integrates or tests for uniform spacing) with 17, so that they read back bit for bit."""
+    re-integrates or tests for uniform spacing) with 17, so that they read back bit for bit;
+    `comments`, lines written first, each as '# line' (pandas reads them with comment="#")."""
     frame = frame.copy() if exact_columns else frame
     for col in exact_columns:
         frame[col] = [repr(float(v)) for v in frame[col]]
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
+        for line in comments:
+            fh.write(f"# {line}\n")
         frame.to_csv(fh, index=False, float_format="%.10g")
+
+
+def _unlink(path):
+    try:
+        os.unlink(path)
+    except FileNotFoundError:
+        pass
+
+
+def discard(path):
+    """Remove `path` (if there); inside together(), only when the whole set is written."""
+    group = _GROUP.get()
+    if group is None:
+        _unlink(path)
+    else:
+        group.append((None, Path(path)))
+
+
+@contextmanager
+def together(folder):
+    """The files written (atomic_open, write_text, write_frame) and discarded in the block take
+    effect together at its end, or none does: a write that fails (OSError: a full disk, a folder
+    that cannot be written) is a TotpError saying which file failed and that nothing was written.
+    Nested in another together(), it is part of that one."""
+    if _GROUP.get() is not None:
+        yield
+        return
+    group = []
+    token = _GROUP.set(group)
+    try:
+        yield
+    except OSError as exc:
+        for tmp, _ in group:
+            if tmp is not None:
+                _unlink(tmp)
+        name = Path(exc.filename).name if getattr(exc, "filename", None) else "a file"
+        raise TotpError(f"{folder}: could not write {name} ({' '.join(str(exc.strerror or exc).split())}); "
+                        "nothing was written, the folder is as it was") from None
+    except BaseException:
+        for tmp, _ in group:
+            if tmp is not None:
+                _unlink(tmp)
+        raise
+    finally:
+        _GROUP.reset(token)
+    done = []
+    try:
+        for tmp, path in group:
+            if tmp is None:
+                _unlink(path)
+            else:
+                os.replace(tmp, path)
+                done.append(path.name)
+    except OSError as exc:   # a rename or removal that fails (rare): say what is new and what is not
+        left = [path.name for tmp, path in group if tmp is not None and path.name not in done]
+        for tmp, _ in group:
+            if tmp is not None and os.path.exists(tmp):
+                _unlink(tmp)
+        raise TotpError(f"{folder}: written {', '.join(done) or 'nothing'}; not written {', '.join(left)} "
+                        f"({' '.join(str(exc.strerror or exc).split())})") from None

@@ -10,7 +10,8 @@ import re
 import sys
 from pathlib import Path
 
-from .errors import TotpError
+from . import cli_checks
+from .errors import TotpError, one_line
 from .locations import RESULTS, default_results
 from .model.robot import FRICTION_MODES, TORQUE_MODES
 
@@ -18,13 +19,7 @@ EXIT_USAGE = 2
 
 
 def _parse_sets(items):
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise TotpError(f"--set {item!r}: expected key=value")
-        key, val = item.split("=", 1)
-        out[key.strip()] = val.strip()
-    return out
+    return cli_checks.set_keys(items)   # key=value pairs, each key once
 
 
 def _parse_grid(text):
@@ -72,8 +67,7 @@ def executability_from_args(args):
             raise TotpError(f"--scheme {sc!r}: use one of {', '.join(SCHEMES)}")
     if args.certify is not None and not (math.isfinite(args.certify) and args.certify > 0):
         raise TotpError(f"--certify {args.certify}: the tolerance must be a positive percentage")
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        raise TotpError(f"--rate {args.rate}: must be a positive rate in Hz")
+    cli_checks.check_rate(args.rate)
     if args.max_rounds < 1:
         raise TotpError(f"--max-rounds {args.max_rounds}: must be at least 1")
     return schemes, args.certify, float(args.rate), int(args.max_rounds)
@@ -131,50 +125,25 @@ def cmd_run(args):
     args.scheme = schemes[0]
     if certify is not None and args.no_check:
         raise TotpError("--certify needs the check: drop --no-check")
+    cli_checks.check_run_options(args)
+    cli_checks.check_settings_files([args.solver])
     scenario = scenario_from_args(args)
     solver = make_solver(args.solver, solver_overrides(args, args.solver))
     problem = build(scenario)
     grid_size_check(solver, problem)
-    from .reports.progress import RunProgress
+    from .reports.progress import RunProgress, loading_line
     progress = None if args.no_progress else RunProgress(solver.name, sys.stderr)
+    loading = None if args.no_progress else (lambda name: loading_line(name, sys.stderr))
     try:
         result = run(problem, solver, check=not args.no_check, rate=rate, certify=certify, max_rounds=max_rounds,
-                     keep_samples=True, progress=progress)
+                     keep_samples=True, progress=progress, loading=loading)
     finally:
         if progress is not None:
             progress.close()
     out = Path(args.out) if args.out else default_results() / "runs" / args.solver
     write_run(out, result, scenario=vars(scenario))
-    r = result.row
-    print(f"{r['solver']} on {r['robot']} / {r['path']}: torque {r['torque']}, friction {r['friction']}, "
-          f"{r['initial_points']} points ({problem.disc.kind})" + (f" x {r['grid_m']} levels" if r["grid_m"] != "" else "")
-          + f", {r['scheme']}")
-    print(f"  status              {r['status']}" + (f" ({r['reason']})" if r["reason"] else ""))
-    if result.solution.ok:
-        print(f"  execution time      {r['execution_time']:.6f} s")
-        print(f"  return              {r['return']:.4f}")
-    print(f"  computation time    {r['computation_time']:.4f} s (build {r['build_time']:.4f}, solve {r['solve_time']:.4f})"
-          + (f"; loading compiled code before it {r['load_time']:.2f} s, not counted" if r["load_time"] else ""))
-    if r["first_success_episode"] != "" or r["converged"] != "":
-        conv = f"yes, at episode {r['convergence_episode']}" if r["convergence_episode"] != "" else "no"
-        print(f"  first success       episode {r['first_success_episode']}; converged {conv}")
-    cert = result.certification
-    if cert is not None:
-        if result.solution.ok:
-            T0 = cert.execution_time_uncertified
-            print(f"  certification       {'certified' if cert.certified else 'NOT certified'} within {cert.tolerance_pct:g} % "
-                  f"at {cert.rate:g} Hz: {cert.n_rounds} round(s), {r['initial_points']} -> {r['final_points']} points, "
-                  f"T {T0:.6f} -> {r['execution_time']:.6f} s ({100 * (r['execution_time'] / T0 - 1):+.3f} %)")
-        else:
-            print(f"  certification       not certified: {cert.reason}")
-    if result.check is not None:
-        hz = f"{result.check.rate:g} Hz"
-        print(f"  torque violation    {result.check.max_grid_violation_pct:.3g} % at grid points, "
-              f"{result.check.max_violation_pct:.3g} % anywhere ({hz} check)")
-        print("  " + result.check.verdict(certify))
-    if not result.solution.exact:
-        print(f"  note                solved a conservative approximation: {result.solution.extras.get('approximation', '')}")
-    print(f"  written to          {out}")
+    from .reports.console import run_lines
+    print("\n".join(run_lines(result, out, certify)))
     return 0 if result.solution.ok and result.solution.status != "uncertified" else 1
 
 
@@ -193,8 +162,10 @@ def cmd_solvers(args):
 
 def cmd_settings(args):
     from .solvers import solver_class
-    from .solvers.settings import settings_file, template
+    from .solvers.settings import make_settings, settings_file, template
     solver_class(args.solver)   # unknown or unavailable: one line
+    cli_checks.check_settings_files([args.solver])
+    make_settings(args.solver)  # a broken settings file of the user's: one line, not printed as in use
     print(template(args.solver), end="")
     user = settings_file(args.solver)
     if user is not None:
@@ -249,14 +220,18 @@ def _csv_list(text, kind=str, what="value"):
         raise TotpError(f"{what} {text!r}: expected a comma-separated list") from None
 
 
-SCHEDULER = re.compile(r"[a-z][a-z0-9+]*://[^\s:/]+:\d{1,5}")
+SCHEDULER = re.compile(r"(tcp|tls|ws|wss|ucx)://[^\s:/]+:\d{1,5}")   # Dask's network protocols (not inproc)
+
+
+MAX_JOBS = 256   # --jobs: local processes at once
 
 
 def sweep_options(args):
     """--jobs, --repeat, --timeout, --scheduler, --worker-wait checked before anything runs."""
     import math
-    if args.jobs < 1:
-        raise TotpError(f"--jobs must be >= 1, got {args.jobs}")
+    if not 1 <= args.jobs <= MAX_JOBS:
+        raise TotpError(f"--jobs {args.jobs}: must lie in [1, {MAX_JOBS}] (one process per job on this machine; "
+                        "more machines: --scheduler)")
     if args.repeat < 1:
         raise TotpError(f"--repeat must be >= 1, got {args.repeat}")
     if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
@@ -295,6 +270,7 @@ def cmd_compare(args):
     from .reports.report import sweep_report
     from .solvers import REGISTRY, solver_class
     sweep_options(args)
+    cli_checks.check_compare_options(args)
     names = sorted(REGISTRY) if args.solvers == "all" else _csv_list(args.solvers)
     if not names:
         raise TotpError(f"--solvers {args.solvers!r}: name at least one solver (or all)")
@@ -318,6 +294,9 @@ def cmd_compare(args):
     levels_list = sorted({g[1] for g in grids}) if grids else _csv_list(args.levels, int, "--levels")
     disc = "selective" if (args.selective or grids or args.points is None) else "uniform"
     schemes, certify, rate, max_rounds = executability_from_args(args)
+    cli_checks.check_compare_size([REGISTRY[n].capabilities.grid for n in names], schemes, torques, frictions,
+                                  points_list, levels_list, args.repeat)
+    cli_checks.check_settings_files(names)
     jobs = []
     for name in names:
         grid_solver = REGISTRY[name].capabilities.grid
@@ -335,7 +314,8 @@ def cmd_compare(args):
     validate_jobs(jobs)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
                       meta={"command": "compare", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
-    return _finish_sweep(store, "compare", lambda f: sweep_report(f, "totp-bench comparison"), args.quiet)
+    return _finish_sweep(store, "compare", lambda f: sweep_report(f, "totp-bench comparison", store.read_meta()),
+                         args.quiet)
 
 
 def cmd_reproduce(args):
@@ -347,52 +327,47 @@ def cmd_reproduce(args):
     grids = tuple(_csv_list(args.levels, int, "--levels")) if args.levels else paper.GRIDS
     if not grids:
         raise TotpError(f"--levels {args.levels!r}: give at least one M")
+    cli_checks.check_sweep_options(args)
+    cli_checks.check_reproduce_size(args.table, args.repeat, grids, args.points)
     jobs = paper.jobs_for(args.table, args.repeat, grids, args.points)
+    cli_checks.check_settings_files(job.solver for job in jobs)
     out = Path(args.out) if args.out else default_results() / "reproduce"
     validate_jobs(jobs)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
                       meta={"command": "reproduce", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
-    return _finish_sweep(store, f"reproduce {args.table}", lambda f: reproduce_report(f, args.table), args.quiet)
+    return _finish_sweep(store, f"reproduce {args.table}",
+                         lambda f: reproduce_report(f, args.table, meta=store.read_meta()), args.quiet)
 
 
 def cmd_check(args):
     import math
     from .evaluation.check_file import check_trajectory_file
-    if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
+    from .reports.console import check_lines
+    if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance >= 0):
         raise TotpError(f"--tolerance {args.tolerance}: must be a percentage >= 0")
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        raise TotpError(f"--rate {args.rate}: must be a positive rate in Hz")
+    if args.rate is not None:
+        cli_checks.check_rate(args.rate)
     rep, info = check_trajectory_file(args.trajectory, args.robot, args.path, args.torque, args.friction,
-                                      rate=args.rate, scheme=args.scheme)
-    if info["kind"] == "samples":
-        print(f"{args.trajectory}: {info['points']} controller samples at {info['rate']:g} Hz (checked as given), "
-              f"duration {info['execution_time']:.6f} s, torque {args.torque}, friction {args.friction}")
-        print("joint  samples %  speed %")
-        for j in range(len(rep.grid_torque_pct)):
-            print(f"{j + 1:>5}  {rep.grid_torque_pct[j]:>9.4g}  {rep.grid_speed_pct[j]:>7.4g}")
-        worst = rep.max_grid_violation_pct
-        print(f"max violation: {worst:.4g} % at the samples")
-        print(rep.verdict(args.tolerance))
-        return 0 if worst <= args.tolerance else 1
-    print(f"{args.trajectory}: {info['points']} points, execution time {info['execution_time']:.6f} s, "
-          f"torque {args.torque}, friction {args.friction}, scheme {args.scheme}, {rep.samples} samples")
-    print("joint  grid-points %  between %  speed %")
-    for j in range(len(rep.grid_torque_pct)):
-        print(f"{j + 1:>5}  {rep.grid_torque_pct[j]:>12.4g}  {rep.between_torque_pct[j]:>9.4g}  "
-              f"{max(rep.grid_speed_pct[j], rep.between_speed_pct[j]):>7.4g}")
-    worst = rep.max_grid_violation_pct
-    print(f"max violation: {worst:.4g} % at grid points, {rep.max_violation_pct:.4g} % anywhere")
-    print(rep.verdict(args.tolerance))
-    return 0 if worst <= args.tolerance else 1
+                                      rate=args.rate, scheme=args.scheme, tolerance=args.tolerance)
+    setup = info["setup"]
+    print("\n".join(check_lines(args.trajectory, rep, info, setup)))
+    return 0 if rep.executable(setup.tolerance) else 1
 
 
 def cmd_plot(args):
     from .experiments.store import ResultStore
     from .reports.figures import all_figures, job_problem
+    from .locations import file_kind
     d = Path(args.results)
-    if not (d / "results.csv").is_file():
+    if file_kind(d / "results.csv") == "missing":
         raise TotpError(f"{d}: no results.csv here (run compare or reproduce first)")
-    figs = all_figures(ResultStore(d), torque_problem=job_problem)
+    store = ResultStore(d)    # read and checked whole: a file that is not a results file is one line
+    if not len(store.frame):
+        raise TotpError(f"{store.csv}: no finished run in it (a header only): nothing to plot")
+    try:
+        figs = all_figures(store, torque_problem=job_problem)
+    except Exception as exc:  # noqa: BLE001 - results a figure cannot draw: one line, no traceback
+        raise TotpError(f"{store.csv}: the figures failed ({type(exc).__name__}: {exc})") from exc
     for f in figs:
         print(f)
     return 0
@@ -414,8 +389,15 @@ def add_sweep_args(p, default_repeat):
     p.add_argument("--out", default=None, help=f"output folder (default ./{RESULTS}/COMMAND)")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line on stderr, exit 2, as every other bad input."""
+
+    def error(self, message):
+        self.exit(EXIT_USAGE, f"totp-bench: error: {one_line(message)} (see {one_line(self.prog)} --help)\n")
+
+
 def build_parser():
-    p = argparse.ArgumentParser(prog="totp-bench", description="Time-optimal path tracking bench (Xiao et al. and the field's solvers)")
+    p = OneLineParser(prog="totp-bench", description="Time-optimal path tracking bench (Xiao et al. and the field's solvers)")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="solve the scenario with one solver, check it, write results")
     r.add_argument("--solver", required=True)
@@ -466,15 +448,18 @@ def build_parser():
     ck = sub.add_parser("check", help="independent torque check of a trajectory.csv or trajectory_<rate>hz.csv "
                                       "(ours or another tool's)")
     ck.add_argument("trajectory")
-    ck.add_argument("--robot", default="gsk_rb03a1")
-    ck.add_argument("--path", default=None)
-    ck.add_argument("--torque", choices=TORQUE_MODES, default="speed-dependent")
-    ck.add_argument("--friction", choices=FRICTION_MODES, default="full")
-    ck.add_argument("--tolerance", type=float, default=1e-4,
-                    help="allowed violation at grid points, or at every sample of a controller-rate file [%%]")
-    ck.add_argument("--rate", type=float, default=1000.0, help="controller rate of the check between grid points [Hz]")
-    ck.add_argument("--scheme", choices=["collocation", "interpolation"], default="collocation",
-                    help="where the limits count as imposed: each segment's start, or both ends")
+    ck.add_argument("--robot", default=None, help="default: the file's header, else gsk_rb03a1")
+    ck.add_argument("--path", default=None, help="default: the file's header, else the robot's default path")
+    ck.add_argument("--torque", choices=TORQUE_MODES, default=None, help="default: the header's, else speed-dependent")
+    ck.add_argument("--friction", choices=FRICTION_MODES, default=None, help="default: the header's, else full")
+    ck.add_argument("--tolerance", type=float, default=None,
+                    help="allowed violation of any torque or speed limit, anywhere at the check rate [%%] "
+                         "(default: the header's, i.e. the run's --certify or verdict tolerance, else 0.5)")
+    ck.add_argument("--rate", type=float, default=None,
+                    help="controller rate of the check between grid points [Hz] (default: the header's, else 1000)")
+    ck.add_argument("--scheme", choices=["collocation", "interpolation"], default=None,
+                    help="where the limits count as imposed: each segment's start, or both ends "
+                         "(default: the header's, else collocation)")
     ck.set_defaults(func=cmd_check)
     pl = sub.add_parser("plot", help="regenerate the figures of a results folder without re-solving")
     pl.add_argument("results")
@@ -488,17 +473,17 @@ def main(argv=None):
     try:
         return args.func(args)
     except TotpError as exc:
-        print(f"totp-bench: error: {exc}", file=sys.stderr)
+        print(f"totp-bench: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("totp-bench: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:   # a sweep says what it kept
+        print("totp-bench: interrupted" + (f": {one_line(exc)}" if str(exc) else ""), file=sys.stderr)
         return 130
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
     except OSError as exc:  # an output folder that cannot be written, a file that cannot be read
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"totp-bench: error: {where}{' '.join(str(exc.strerror or exc).split())}", file=sys.stderr)
+        print(one_line(f"totp-bench: error: {where}{' '.join(str(exc.strerror or exc).split())}"), file=sys.stderr)
         return EXIT_USAGE
 
 

@@ -24,3 +24,10 @@ class SettingsError(TotpError):
 
 class SolverNotFound(TotpError):
     """An unknown solver name; the message lists the registered ones."""
+
+
+def one_line(text) -> str:
+    """`text` as one line of plain text: every control character (a newline, a tab, an escape, a
+    NUL) and every other unprintable one written as its Python escape (\\n, \\t, \\x1b, \\x00), so
+    that an error message stays one line whatever names (files, robots, solvers) it quotes."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in str(text))

@@ -10,13 +10,19 @@ path may hold any of:
     solvers/NAME.toml         settings of solver NAME over its defaults ([settings] table)
 
 The first hit wins, so a user's robot or settings file shadows a shipped one of the same name.
+Every folder of TOTP_BENCH_HOME must exist (a missing one or a file there is a TotpError naming
+it: a typo must not hide the user's data), and every file read by name must be a regular file
+(open_regular: a FIFO or a device is refused, never read, so nothing blocks on it).
 Results go to `--out`, by default ./totp-bench-results/ in the current directory."""
 
 import atexit
 import contextlib
 import importlib.resources
 import os
+import stat
 from pathlib import Path
+
+from .errors import TotpError
 
 KINDS = ("robots", "paths", "solvers")
 RESULTS = "totp-bench-results"   # the default results folder, in the current directory
@@ -39,9 +45,17 @@ def package_data() -> Path:
 
 
 def home_dirs() -> list[Path]:
-    """The folders of TOTP_BENCH_HOME, in order (empty when it is not set)."""
+    """The folders of TOTP_BENCH_HOME, in order (empty when it is not set); one that is not an
+    existing folder is a TotpError naming it."""
     env = os.environ.get("TOTP_BENCH_HOME", "")
-    return [Path(p).expanduser() for p in env.split(os.pathsep) if p.strip()]
+    dirs = [Path(p).expanduser() for p in env.split(os.pathsep) if p.strip()]
+    for d in dirs:
+        kind = file_kind(d)
+        if kind != "folder":
+            what = "does not exist" if kind == "missing" else f"is {kind}, not a folder"
+            raise TotpError(f"TOTP_BENCH_HOME: {d} {what} (each of its folders, separated by {os.pathsep!r}, "
+                            "must be a folder holding robots/, paths/ or solvers/)")
+    return dirs
 
 
 def search_dirs(kind: str) -> list[Path]:
@@ -54,6 +68,55 @@ def search_dirs(kind: str) -> list[Path]:
 def describe(kind: str) -> str:
     """The search path of one kind, as text for error messages."""
     return ", ".join(str(d) for d in search_dirs(kind))
+
+
+def file_kind(path) -> str:
+    """What is at `path` (following links): "a regular file", "folder", "missing", or the kind of
+    the special file ("a FIFO (named pipe)", "a socket", "a device"); "missing" too for a name
+    the file system cannot look up (NUL, too long)."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return "missing"
+    if stat.S_ISREG(mode):
+        return "a regular file"
+    if stat.S_ISDIR(mode):
+        return "folder"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a special file"
+
+
+def not_regular(path, what="file") -> str:
+    """Why `path` cannot be read as a `what` (a regular file), as text naming it; "" if it can."""
+    kind = file_kind(path)
+    if kind == "a regular file":
+        return ""
+    if kind == "missing":
+        return f"{path}: file not found"
+    if kind == "folder":
+        return f"{path}: a folder, not a {what}"
+    return f"{path}: {kind}, not a regular file"
+
+
+def open_regular(path, error=TotpError, what="file"):
+    """`path` opened for binary reading if it is a regular file, else `error` naming it (not_regular).
+    The file is opened non-blocking and checked again on the open descriptor, so a FIFO put there
+    meanwhile is refused too, never waited on."""
+    bad = not_regular(path, what)
+    if bad:
+        raise error(bad)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise error(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise error(not_regular(path, what) or f"{path}: not a regular file")
+    os.set_blocking(fd, True)
+    return os.fdopen(fd, "rb")
 
 
 def is_file(path) -> bool:
@@ -74,13 +137,18 @@ def is_dir(path) -> bool:
 
 def find(kind: str, name: str) -> Path | None:
     """The first robot folder (kind "robots") or file NAME.toml ("paths", "solvers") of that name
-    on the search path, or None."""
+    on the search path, or None. A hit that is not a regular file (a folder NAME.toml, a FIFO
+    robot.toml) is a TotpError naming it, not a miss: it would shadow the next folder's file."""
     if not name or "/" in name or "\\" in name or name in (".", ".."):
         return None
     for d in search_dirs(kind):
         cand = d / name if kind == "robots" else d / (name if name.endswith(".toml") else f"{name}.toml")
-        if is_file(cand / "robot.toml" if kind == "robots" else cand):
+        target = cand / "robot.toml" if kind == "robots" else cand
+        if is_file(target):
             return cand
+        if file_kind(target) != "missing":
+            raise TotpError(not_regular(target, {"robots": "robot file", "paths": "path file",
+                                                 "solvers": "settings file"}[kind]))
     return None
 
 

@@ -1,7 +1,11 @@
-"""What a result was made with: toolkit and dependency versions, Python, CPU, date (UTC)."""
+"""What a result was made with: toolkit and dependency versions, the git commit of the code, Python,
+CPU, date (UTC)."""
 
 import datetime as _dt
+import functools
 import platform
+import subprocess
+from pathlib import Path
 from importlib.metadata import PackageNotFoundError, version
 
 from . import __version__
@@ -30,6 +34,23 @@ def versions() -> dict:
     return out
 
 
+@functools.cache
+def commit() -> str:
+    """The short git commit of the package's code, "+dirty" when its source differs from it; "" when
+    the package is not in a git checkout (an installed wheel)."""
+    src = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "-C", str(src), "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              timeout=10)
+        if head.returncode != 0:
+            return ""
+        dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--", "."], capture_output=True,
+                               text=True, timeout=10).stdout.strip()
+        return head.stdout.strip() + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
 def provenance() -> dict:
     return {"date_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
-            "cpu": cpu_name(), "platform": platform.platform(), "versions": versions()}
+            "cpu": cpu_name(), "platform": platform.platform(), "commit": commit(), "versions": versions()}

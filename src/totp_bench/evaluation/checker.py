@@ -90,6 +90,11 @@ class CheckReport:
                          self.between_speed_pct.max(initial=0.0)))
 
     @property
+    def max_speed_pct(self) -> float:
+        """Largest speed violation anywhere, in percent."""
+        return float(max(self.grid_speed_pct.max(initial=0.0), self.between_speed_pct.max(initial=0.0)))
+
+    @property
     def max_grid_violation_pct(self) -> float:
         return float(max(self.grid_torque_pct.max(initial=0.0), self.grid_speed_pct.max(initial=0.0)))
 
@@ -98,18 +103,22 @@ class CheckReport:
         return self.max_any_pct <= (EXECUTABLE_TOL_PCT if tol_pct is None else tol_pct)
 
     def verdict(self, tol_pct: float | None = None) -> str:
-        """One line: is the trajectory executable at the checked rate (within tol_pct, default
-        EXECUTABLE_TOL_PCT: the same test as the `executable` column)?"""
+        """The one violation verdict (of `run`, `check` and summary.md), one line: the worst torque
+        and the worst speed violation anywhere at the checked rate, named apart, the worst sample,
+        and whether both are within tol_pct (default EXECUTABLE_TOL_PCT: the test of the
+        `executable` column), naming the tolerance."""
         hz = f"{self.rate / 1000:g} kHz" if self.rate >= 1000 else f"{self.rate:g} Hz"
         tol = EXECUTABLE_TOL_PCT if tol_pct is None else tol_pct
         w = self.worst
+        at = "sample" if self.scheme == "samples" else "segment"
+        worst = (f" (worst: joint {w['joint']} {w['what']}, t = {w['t']:.3f} s, {at} {w['segment']})"
+                 if w.get("pct", 0.0) > 0 else "")
+        figures = (f"limits at {hz}: torque {self.max_violation_pct:.3g} % over, "
+                   f"speed {self.max_speed_pct:.3g} % over{worst}")
         if self.executable(tol):
-            within = f"within {tol:g} % of every limit" if tol > 0 else "every limit held"
-            return f"executable at {hz}: yes ({within}; worst {self.max_any_pct:.3g} %)"
-        what = "its torque limit" if w["what"] == "torque" else "its speed limit"
+            return f"{figures}; executable: yes (tolerance {tol:g} %)"
         hint = "" if tol_pct is not None else f"; use --certify {EXECUTABLE_TOL_PCT:g}"
-        return (f"executable at {hz}: no (joint {w['joint']} exceeds {what} by {w['pct']:.3g} % at "
-                f"t = {w['t']:.3f} s, segment {w['segment']}{hint})")
+        return f"{figures}; executable: no (tolerance {tol:g} %{hint})"
 
     def as_dict(self):
         return {"max_violation_pct": self.max_violation_pct,
@@ -149,9 +158,10 @@ def state_at(s, sd, k, tau):
     return np.minimum(sk, s[k + 1]), np.maximum(sdk, 0.0), uk
 
 
-def joint_states(path, s_t, sd_t, sdd_t):
-    """q, q', q'', qd, qdd at the samples, from the exact path (IK again)."""
-    q, qp, qpp = path.evaluate(np.clip(s_t, 0.0, 1.0))
+def joint_states(path, s_t, sd_t, sdd_t, states=None):
+    """q, q', q'', qd, qdd at the samples, from the exact path (IK again, unless `states` gives
+    its (q, q', q'') at s_t)."""
+    q, qp, qpp = path.evaluate(np.clip(s_t, 0.0, 1.0)) if states is None else (np.asarray(a, float) for a in states)
     return q, qp, qpp, qp * sd_t[:, None], qp * sdd_t[:, None] + qpp * (sd_t**2)[:, None]
 
 
@@ -171,6 +181,19 @@ def _dynamics(robot, q, qp, qd, qdd, torque, friction, direction=None):
     return tq, lim, tv, vv
 
 
+def snap_junctions(path, s):
+    """s with every point within JUNCTION_TOL of a path junction moved onto it (a file's s written
+    to 10 digits: a point that is a junction is made one again)."""
+    b = np.asarray(path.breakpoints, float)
+    s = np.asarray(s, float)
+    if not b.size:
+        return s
+    i, j = np.nonzero(np.abs(s[:, None] - b[None, :]) <= JUNCTION_TOL)
+    s = s.copy()
+    s[i] = b[j]
+    return s
+
+
 def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0, grid_states=None) -> Samples:
     """Both ends of every segment and the time samples at `rate` (t = 0, 1/rate, ... and the
     final time), each with its exact joint state, torque and limits. grid_states = (q, q', q'')
@@ -184,12 +207,7 @@ def evaluate_samples(robot, path, s, sd, torque, friction, rate=1000.0, grid_sta
         raise ProblemError(f"the profile takes {T:.4g} s: more than {MAX_SAMPLES} samples at {rate:g} Hz "
                            "(it stands still, or sd is far too small)")
     K = s.size - 1
-    b = np.asarray(path.breakpoints, float)
-    if b.size:  # a file's s written to 10 digits: a point that is a junction is made one again
-        near = np.abs(s[:, None] - b[None, :]) <= JUNCTION_TOL
-        i, j = np.nonzero(near)
-        s = s.copy()
-        s[i] = b[j]
+    s = snap_junctions(path, s)
     u = np.diff(sd**2) / (2.0 * np.diff(s))
     # the grid points: one IK each; the far end of segment k uses the left q'' of point k+1
     if grid_states is not None:
@@ -298,11 +316,12 @@ def check_profile(robot, path, s, sd, torque, friction, rate=1000.0, scheme="col
     return rep
 
 
-def check_samples(robot, path, t, s, sd, sdd, torque, friction) -> CheckReport:
+def check_samples(robot, path, t, s, sd, sdd, torque, friction, states=None) -> CheckReport:
     """The check of a trajectory given sample by sample (t, s, sd, sdd), e.g. at the controller
-    rate: each sample's joint state from the exact path, its torque against its limit."""
+    rate: each sample's joint state from the exact path, its torque against its limit. states =
+    (q, q', q'') of the path at s when already evaluated (path.evaluate(clip(s, 0, 1)))."""
     s, sd, sdd = (np.asarray(a, float) for a in (s, sd, sdd))
-    q, qp, qpp, qd, qdd = joint_states(path, s, sd, sdd)
+    q, qp, qpp, qd, qdd = joint_states(path, s, sd, sdd, states)
     tq, lim, tv, vv = _dynamics(robot, q, qp, qd, qdd, torque, friction)
     n = robot.nq
     idx = np.arange(len(t))

@@ -3,20 +3,24 @@ the profile, the independent check, and the summary row of the paper's figures; 
 the certified refinement loop (certify.py) around the solve.
 
 Computation times are counted the same way for every solver and every command (caches.py):
-- one warm-up solve on the first WARM_UP_POINTS points per solver and process loads the compiled
-  code (numba kernels) before the timed solve, as the paper's MATLAB times exclude MATLAB's
+- one warm-up (Solver.warm_up: a solve, and the proof where a timed solve may reach it) on the
+  first WARM_UP_POINTS points per solver and process loads the compiled code (numba kernels,
+  from numba's disk cache) before the timed solve, as the paper's MATLAB times exclude MATLAB's
   start-up; its wall time is reported as its own column, `load_time` (0 when already loaded);
-- the timed solve gets the problem without its cached MVC (DiscreteProblem.uncached), so every
-  solver pays for the shared precomputation it uses, whatever ran before it in the process."""
+- the timed solve gets the problem without its cached MVC (DiscreteProblem.uncached) and with
+  the per-solve caches cleared (a compiled SOCP, a CasADi graph: caches.clear_per_solve), so
+  every solver pays for the precomputation it uses, whatever ran before it in the process;
+- a solve's computation time covers the whole `solve` call (covering): work a solver did
+  outside its own timers is added to its solve time."""
 
 import dataclasses
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..caches import Cache
+from ..caches import Cache, clear_per_solve
 from ..errors import TotpError
 from ..solvers.base import Solution
 from .certify import Certification, certify as certify_loop
@@ -53,16 +57,19 @@ class RunResult:
     certification: Certification | None = None
 
 
-def warm_up(solver, problem) -> float:
-    """Run a solver once on the first few points before its timed run, so that its computation
-    time does not include the one-off loading of compiled (numba) code. Once per solver and
-    process; failures are ignored. Returns the seconds it took (0 when the solver was warm)."""
+def warm_up(solver, problem, loading=None) -> float:
+    """Run a solver's warm-up (Solver.warm_up: a solve, and the proof where a timed solve may
+    reach it) on the first few points before its timed run, so that its computation time does not
+    include the one-off loading of compiled (numba) code. Once per solver and process; failures
+    are ignored. `loading(name)`, a context manager (the CLI's progress line), is entered around
+    a warm-up that runs. Returns the seconds it took (0 when the solver was warm)."""
     def solve_head() -> float:
         t0 = time.perf_counter()
-        try:
-            solver.solve(problem.head(min(WARM_UP_POINTS, problem.N)))
-        except Exception:  # noqa: BLE001 - a warm-up only
-            pass
+        with (loading(solver.name) if loading is not None else nullcontext()):
+            try:
+                solver.warm_up(problem.head(min(WARM_UP_POINTS, problem.N)))
+            except Exception:  # noqa: BLE001 - a warm-up only
+                pass
         return time.perf_counter() - t0
     seconds, warm = WARMED.get(solver.name, solve_head)
     return 0.0 if warm else seconds
@@ -72,17 +79,31 @@ def solve_safely(solver, problem, warm=None) -> Solution:
     """A solver that raises becomes a failed Solution with the reason (sweeps go on). `warm`
     (s, sd) is passed to the solvers that take a warm start."""
     problem = problem.uncached()
+    clear_per_solve()   # a compiled SOCP or CasADi graph of an earlier solve: this one pays for its own
     t0 = time.perf_counter()
     try:
         if warm is not None and solver.warm_startable:
-            return solver.solve(problem, warm=warm)
-        return solver.solve(problem)
+            sol = solver.solve(problem, warm=warm)
+        else:
+            sol = solver.solve(problem)
+        return covering(sol, time.perf_counter() - t0)
     except TotpError as exc:
         reason = str(exc)
     except Exception as exc:  # a solver bug or a backend error must not end a sweep
         reason = f"{type(exc).__name__}: {exc}"
     return Solution(solver.name, problem.s.copy(), np.full(problem.N, np.nan), "failed", reason=reason,
                     solve_time=time.perf_counter() - t0)
+
+
+def covering(sol: Solution, wall: float) -> Solution:
+    """The solution with its computation time covering the whole `solve` call (wall seconds): what
+    a solver did outside its own timers (a proof, a fallback) is added to its solve_time and
+    reported as extras["untimed_time"], so no work of a solve goes uncounted."""
+    rest = wall - sol.computation_time
+    if rest > 0.0:
+        sol.solve_time += rest
+        sol.extras["untimed_time"] = rest
+    return sol
 
 
 def _blank(v):
@@ -143,13 +164,13 @@ def reporting(solver, progress):
 
 
 def run(problem, solver, check=True, rate=1000.0, certify=None, max_rounds=10, keep_samples=False,
-        progress=None) -> RunResult:
+        progress=None, loading=None) -> RunResult:
     """Solve and check once; with certify = TOL [%], the certified refinement loop (certify.py).
     The solver is warmed up first (warm_up: once per process). `progress`, a callable, is set as
     the solver's `progress` (the learners call it with a dict after each chunk of episodes) for the
-    timed solve(s) only, not for the warm-up."""
+    timed solve(s) only, not for the warm-up; `loading` goes to warm_up."""
     settings = dataclasses.asdict(solver.settings)
-    load_time = warm_up(solver, problem)
+    load_time = warm_up(solver, problem, loading)
     if certify is not None:
         n0 = problem.N
         t0 = time.perf_counter()

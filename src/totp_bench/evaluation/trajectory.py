@@ -1,16 +1,25 @@
 """A solution's trajectory at its grid points, in time and joint space (the rows of
-trajectory.csv): t, s, sd, sdd, q, qd, qdd, tau, tau_max.
+trajectory.csv): t, s, sd, sdd, q, qd, qdd, tau, tau_max; and the header of the trajectory files.
 
 sdd on row k is u_k, the acceleration of the segment that starts at s_k (the one the constraints
-were imposed with); qdd, tau and tau_max on row k follow from it. The last row has no segment
-ahead: the trajectory is at rest there (sd = 0, sdd = 0), so it carries the holding torque the
-robot really has at its end. The final segment's own arrival (u_{N-2} at s = 1) is the far end of
-that segment: the checker holds it (checker.py, segment ends), not this table."""
+were imposed with); qdd, tau and tau_max on row k follow from it, and so does the Coulomb
+friction: a row is the state the segment ahead starts from. At a velocity reversal (q'_j = 0 at
+the point) the sign is that of the motion ahead, problem.friction_signs (the sign the problem's g
+and the checker's segment starts use), not the dead band's 0. The last row has no segment ahead:
+the trajectory is at rest there (sd = 0, sdd = 0), so it carries the holding torque the robot
+really has at its end. The final segment's own arrival (u_{N-2} at s = 1) is the far end of that
+segment: the checker holds it (checker.py, segment ends), not this table.
+
+Header: both trajectory files start with '#' comment lines, `# key: value`, that say what made
+them (HEADER_KEYS: robot, path, limits, scheme, points, solver, rate, tolerance, joints, units);
+pandas reads the files with `comment="#"`, and `totp-bench check` uses the header
+(check_file.py). Files without a header (older files, other tools) are read as before."""
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..problem.problem import friction_signs
 from .metrics import segment_times
 
 
@@ -36,7 +45,8 @@ def trajectory(problem, s, sd) -> Trajectory:
     qd = qp * sd[:, None] + 0.0  # + 0.0: no negative zeros in the CSV
     qdd = qp * sdd[:, None] + qpp * (sd**2)[:, None]
     robot = problem.robot
-    tau = np.array([robot.inverse_dynamics(q[k], qd[k], qdd[k], problem.friction, direction=qp[k])
+    ahead = friction_signs(qp, qpp)   # the Coulomb sign of the segment leaving each point
+    tau = np.array([robot.inverse_dynamics(q[k], qd[k], qdd[k], problem.friction, direction=ahead[k])
                     for k in range(s.size)])
     return Trajectory(t, s, sd, sdd, q, qd, qdd, tau, robot.torque_limits(qd, problem.torque))
 
@@ -62,3 +72,46 @@ def controller_table(samples) -> np.ndarray:
     order): the columns of trajectory.csv (trajectory_table)."""
     o = np.argsort(samples.t, kind="stable")
     return trajectory_table(Trajectory(*(getattr(samples, f)[o] for f in Trajectory.__dataclass_fields__)))
+
+
+# --- the header of trajectory.csv and trajectory_<rate>hz.csv --------------------------------------
+HEADER_TITLE = "totp-bench trajectory"
+HEADER_KEYS = ("kind", "robot", "robot_folder", "path", "path_file", "torque", "friction", "scheme",
+               "discretisation", "points", "initial_points", "solver", "status", "rate_hz", "tolerance_pct",
+               "certified", "rows", "joints", "joint_types", "units", "version")
+UNITS = ("t s, s 1 (path parameter), sd 1/s, sdd 1/s^2; revolute joints: q rad, qd rad/s, qdd rad/s^2, "
+         "tau and tau_max N m; prismatic joints: q m, qd m/s, qdd m/s^2, tau and tau_max N")
+
+
+def joint_types(robot):
+    """'revolute' or 'prismatic' per joint (the robot files take 1-DoF chains of either)."""
+    m = robot.model
+    return ["prismatic" if "P" in m.joints[i].shortname().replace("JointModel", "") else "revolute"
+            for i in range(1, m.njoints)]
+
+
+def header_lines(fields: dict):
+    """The comment lines of a trajectory file: a title, then `key: value` in HEADER_KEYS order."""
+    unknown = set(fields) - set(HEADER_KEYS)
+    if unknown:
+        raise ValueError(f"unknown header keys {sorted(unknown)}")
+    lines = [HEADER_TITLE]
+    for key in HEADER_KEYS:
+        if key in fields:
+            value = " ".join(str(fields[key]).split())   # one line each, whatever a name holds
+            lines.append(f"{key}: {value}")
+    return lines
+
+
+def parse_header(lines) -> dict:
+    """{key: value} of the comment lines (without their '#'); {} when they are not a totp-bench
+    header. Unknown keys are kept (a newer file), lines without ': ' ignored."""
+    lines = [ln.strip() for ln in lines]
+    if not lines or lines[0] != HEADER_TITLE:
+        return {}
+    out = {}
+    for ln in lines[1:]:
+        key, sep, value = ln.partition(": ")
+        if sep:
+            out[key.strip()] = value.strip()
+    return out

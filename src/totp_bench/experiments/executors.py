@@ -8,23 +8,28 @@
   A worker started by a nanny is a daemonic process, which multiprocessing forbids to have
   children: there the job runs in a process started with subprocess (`python -m
   totp_bench.experiments.executors`), which the worker kills at the timeout just the same. With no
-  worker for `worker_wait` seconds (before the first job or later) the sweep ends with a clear
-  error; the rows not run stay absent, so a rerun does them.
+  worker for `worker_wait` seconds (before the first job or later), or with the scheduler lost,
+  the sweep ends with a clear error; the rows not run stay absent, so a rerun does them.
 
 Every executor yields (job, row, arrays) as jobs finish; a job that raises, crashes or times out
 comes back as a failed row with its reason. A timed-out row's computation time counts from the
 start of the job in the child, not from the start of the child process. A child whose parent is
-killed is killed too (Reaper: no orphan left computing) or ends quietly if it gets to send."""
+killed is killed too (Reaper: no orphan left computing) or ends quietly if it gets to send. A
+local sweep that is interrupted (SIGINT, Ctrl-C: the children ignore it) or fails kills its
+running children and cancels the others, so it ends at once."""
 
 import base64
 import multiprocessing as mp
+import os
 import pickle
 import selectors
+import signal
+import logging
 import subprocess
 import sys
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import CancelledError, ThreadPoolExecutor, as_completed
 
 from ..errors import TotpError
 from .jobs import failed_row, run_job
@@ -44,6 +49,7 @@ def _context():
 
 REAPER = """
 import os, signal, sys
+signal.signal(signal.SIGINT, signal.SIG_IGN)   # a Ctrl-C is the sweep's to handle, not the reaper's
 pids = set()
 for line in sys.stdin:
     word = line.strip()
@@ -61,6 +67,13 @@ for pid in pids:
 """
 
 
+def _kill(pid):
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except OSError:
+        pass
+
+
 class Reaper:
     """Kills the children of a sweep whose process dies without closing them (SIGKILL): a tiny
     process that reads the children's pids on its stdin and, at end of file without "done",
@@ -71,6 +84,7 @@ class Reaper:
         self.proc = subprocess.Popen([sys.executable, "-c", REAPER], stdin=subprocess.PIPE,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         self.lock = threading.Lock()
+        self.pids, self.stopping = set(), False
 
     def _say(self, word):
         with self.lock:
@@ -81,10 +95,26 @@ class Reaper:
                 pass
 
     def add(self, pid):
+        with self.lock:
+            self.pids.add(pid)
+            stopping = self.stopping
         self._say(pid)
+        if stopping:            # the sweep is ending: a child started meanwhile is killed at once
+            _kill(pid)
 
     def remove(self, pid):
+        with self.lock:
+            self.pids.discard(pid)
         self._say(f"-{pid}")
+
+    def kill_all(self):
+        """Kill every child listed, now and any listed later (a sweep interrupted or failed: its
+        threads waiting for them return at once)."""
+        with self.lock:
+            self.stopping = True
+            pids = list(self.pids)
+        for pid in pids:
+            _kill(pid)
 
     def close(self):
         self._say("done")
@@ -104,6 +134,7 @@ def _run_reported(job, check):
 
 
 def _child(conn, job, check):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # a Ctrl-C stops the sweep, which kills its children
     try:
         conn.send("started")
         conn.send(_run_reported(job, check))
@@ -181,9 +212,12 @@ def _readline(stream, sel, timeout, buf):
 
 def run_spawned(job, timeout=None, check=True):
     """run_isolated for a daemonic process: the job in `python -m totp_bench.experiments.executors`,
-    killed `timeout` seconds after it started the job."""
+    killed `timeout` seconds after it started the job, or by its Reaper when this process dies
+    first (a Dask worker closed with its lost scheduler: no orphan left computing)."""
+    reaper = Reaper()
     proc = subprocess.Popen([sys.executable, "-m", "totp_bench.experiments.executors"], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    reaper.add(proc.pid)
     t0 = time.perf_counter()
     try:
         proc.stdin.write(base64.b64encode(pickle.dumps((job, check))))
@@ -205,6 +239,8 @@ def run_spawned(job, timeout=None, check=True):
             proc.kill()
         proc.wait(5)
         proc.stdout.close()
+        reaper.remove(proc.pid)
+        reaper.close()
 
 
 class InProcess:
@@ -229,22 +265,41 @@ class LocalPool:
         self.workers, self.check = max(1, int(workers)), check
 
     def run(self, jobs, timeout=None):
+        """Ended early (a Ctrl-C, an error writing a row, the consumer stopping): the jobs not
+        started are cancelled and the running children killed, so it ends at once."""
         reaper = Reaper()
+        pool = ThreadPoolExecutor(self.workers)
         try:
-            with ThreadPoolExecutor(self.workers) as pool:
-                futs = {pool.submit(run_isolated, job, timeout, self.check, reaper): job for job in jobs}
-                try:
-                    for fut in as_completed(futs):
-                        row, arrays = fut.result()
-                        yield futs[fut], row, arrays
-                finally:
-                    for fut in futs:
-                        fut.cancel()
+            futs = {pool.submit(run_isolated, job, timeout, self.check, reaper): job for job in jobs}
+            try:
+                for fut in as_completed(futs):
+                    row, arrays = fut.result()
+                    yield futs[fut], row, arrays
+            finally:
+                for fut in futs:
+                    fut.cancel()
+                reaper.kill_all()      # none left after a normal end
         finally:
+            pool.shutdown(wait=True, cancel_futures=True)
             reaper.close()
 
     def close(self):
         pass
+
+
+def _quiet_distributed() -> dict:
+    """distributed's loggers at CRITICAL (a lost scheduler is logged as tracebacks on stderr; the
+    sweep says it in one line); returns their levels before, for _restore."""
+    names = ["distributed"] + [n for n in logging.root.manager.loggerDict if n.startswith("distributed.")]
+    levels = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL)
+    return levels
+
+
+def _restore(levels: dict):
+    for n, level in levels.items():
+        logging.getLogger(n).setLevel(level)
 
 
 class DaskPool:
@@ -253,16 +308,25 @@ class DaskPool:
     def __init__(self, address: str, check=True, worker_wait=60.0):
         from distributed import Client
         self.address, self.check, self.worker_wait = address, check, float(worker_wait)
+        self._levels = _quiet_distributed()
         try:
             self.client = Client(address, timeout=f"{min(30.0, self.worker_wait):g}s")
-        except (OSError, TimeoutError) as exc:
-            raise TotpError(f"--scheduler {address}: cannot reach the Dask scheduler ({' '.join(str(exc).split())})") from None
+        except Exception as exc:  # noqa: BLE001 - refused, timed out, a protocol not set up (tls, ucx)
+            _restore(self._levels)
+            why = " ".join(str(exc).split()) if isinstance(exc, (OSError, TimeoutError)) else \
+                f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+            raise TotpError(f"--scheduler {address}: cannot reach the Dask scheduler ({why})") from None
 
     def _workers(self) -> int:
         try:
             return len(self.client.scheduler_info().get("workers", {}))
         except Exception:  # noqa: BLE001 - a scheduler that went away: no workers
             return 0
+
+    def _lost(self, left: int, exc):
+        return TotpError(f"--scheduler {self.address}: lost the Dask scheduler ({type(exc).__name__}); {left} run(s) "
+                         "not done, left out of results.csv: restart the scheduler and its workers and rerun the "
+                         "same command to do them")
 
     def _no_workers(self, left: int):
         return TotpError(f"--scheduler {self.address}: no Dask worker for {self.worker_wait:g} s (--worker-wait); "
@@ -277,20 +341,27 @@ class DaskPool:
             self.client.wait_for_workers(1, timeout=self.worker_wait)
         except (TimeoutError, OSError):
             raise self._no_workers(len(jobs)) from None
+        except CancelledError as exc:
+            raise self._lost(len(jobs), exc) from None
         futs = {self.client.submit(run_isolated, job, timeout, self.check, pure=False): job for job in jobs}
-        pending, idle_since = set(futs), None
+        pending, idle_since, given = set(futs), None, 0
         try:
             while pending:
                 try:
                     done, pending = wait(pending, timeout=min(2.0, self.worker_wait), return_when="FIRST_COMPLETED")
                 except TimeoutError:
                     done = set()
+                except (CancelledError, OSError) as exc:   # the scheduler went away: every future is cancelled
+                    raise self._lost(len(futs) - given, exc) from None
                 for fut in done:
                     job = futs[fut]
                     try:
                         row, arrays = fut.result()
+                    except CancelledError as exc:
+                        raise self._lost(len(futs) - given, exc) from None
                     except Exception as exc:  # noqa: BLE001 - a lost worker is a failed row
                         row, arrays = failed_row(job, f"dask: {type(exc).__name__}: {exc}"), {}
+                    given += 1
                     yield job, row, arrays
                 if done or self._workers():
                     idle_since = None
@@ -299,14 +370,17 @@ class DaskPool:
                 elif time.monotonic() - idle_since > self.worker_wait:
                     raise self._no_workers(len(pending))
         finally:
-            for fut in futs:
-                fut.cancel()
+            try:
+                self.client.cancel(list(futs))
+            except Exception:  # noqa: BLE001 - cancelling on a scheduler that is gone
+                pass
 
     def close(self):
         try:
-            self.client.close()
+            self.client.close(timeout=5)
         except Exception:  # noqa: BLE001 - closing a client whose scheduler is gone
             pass
+        _restore(self._levels)
 
 
 def make_executor(jobs: int = 1, scheduler: str | None = None, timeout=None, check=True, worker_wait=60.0):

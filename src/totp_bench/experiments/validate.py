@@ -9,6 +9,16 @@ from ..solvers import make_settings, solver_class
 from ..solvers.settings import grid_size_problem
 from .jobs import problem_for
 
+MAX_JOBS = 100_000   # runs in one sweep: each is a row of results.csv (about 2 kB), rewritten whole after every run
+
+
+def check_job_count(count: int, what: str):
+    """A sweep of `count` runs within MAX_JOBS, checked before its job list is built; `what` names
+    the options that multiply (for the message)."""
+    if count > MAX_JOBS:
+        raise TotpError(f"{what}: {count:,} runs, above the bound {MAX_JOBS:,} runs per sweep "
+                        "(each is a row of results.csv, rewritten after every run); use fewer values or --repeat")
+
 
 def _scenario_text(job) -> str:
     pts = "527 (paper)" if job.points is None else job.points

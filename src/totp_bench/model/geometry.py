@@ -30,6 +30,7 @@ POLYLINE_KEYS = PATH_KEYS_COMMON + ("points", "blend_radius")
 CIRCLE_KEYS = PATH_KEYS_COMMON + ("centre", "radius", "normal", "start_direction")
 COLLINEAR = 1e-12     # turning angle [rad] below which a corner is straight (no arc)
 REVERSAL = 1e-9       # turning angle this close to pi: the path turns back, no arc can blend it
+MIN_LENGTH = 1e-6     # m: a shorter path does not move the tool (s in [0, 1] would divide by ~0)
 
 
 def _vector(v, what):
@@ -100,6 +101,9 @@ class PiecewiseCurve:
         self.pieces = list(pieces)
         lens = np.array([pc.length for pc in self.pieces])
         self.length = float(lens.sum())
+        if not self.length >= MIN_LENGTH:
+            raise PathError(f"the path is {self.length:.3g} m long: a path must be at least {MIN_LENGTH:g} m "
+                            "(the tool must move)")
         self._edges = np.concatenate([[0.0], np.cumsum(lens)]) / self.length
         self._edges[-1] = 1.0
         inner = np.unique(self._edges[1:-1])

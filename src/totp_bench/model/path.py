@@ -355,8 +355,8 @@ def find_path_file(path_file) -> FsPath:
     p = FsPath(path_file)
     if locations.is_file(p):
         return p
-    if locations.is_dir(p):
-        raise PathError(f"{p}: a folder, not a path file")
+    if locations.file_kind(p) not in ("missing", "a regular file"):
+        raise PathError(locations.not_regular(p, "path file"))
     found = locations.find("paths", str(path_file))
     if found is not None:
         return found

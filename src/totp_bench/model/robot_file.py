@@ -134,7 +134,9 @@ def _urdf_path(head: dict, folder: Path, where: str) -> Path:
     else:
         raise RobotFileError(f"{where}: field 'urdf' must be a file name or a table {{ package = ..., file = ... }}, got {spec!r}")
     if not locations.is_file(urdf):
-        raise RobotFileError(f"{where}: field 'urdf' names {urdf}, which does not exist")
+        kind = locations.file_kind(urdf)
+        what = "does not exist" if kind == "missing" else f"is {'a folder' if kind == 'folder' else kind}, not a regular file"
+        raise RobotFileError(f"{where}: field 'urdf' names {urdf}, which {what}")
     return urdf
 
 

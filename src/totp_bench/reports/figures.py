@@ -14,6 +14,7 @@ one not in the table), a second variant of a solver (other settings) in the same
 markers, and the legend outside the axes, right of the plot."""
 
 import json
+import os
 import re
 import zlib
 from pathlib import Path
@@ -101,11 +102,18 @@ def legend_outside(ax, handles=None, labels=None, fontsize=7):
 
 
 def _save(fig, path):
+    """The figure as PNG, written whole (a temporary file of this process, then renamed: two sweeps
+    drawing into one folder do not collide)."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    tmp.replace(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
+    try:
+        fig.savefig(tmp, dpi=120, bbox_inches="tight")
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
     return path
 
 

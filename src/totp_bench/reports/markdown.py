@@ -28,11 +28,19 @@ def table(df: pd.DataFrame) -> str:
     return "\n".join(out)
 
 
-def header(title: str, prov: dict | None = None) -> str:
+def header(title: str, prov: dict | None = None, meta: dict | None = None) -> str:
+    """The report's header table: toolkit, commit, date, CPU, versions; with a sweep's `meta`
+    (sweep.json: experiments/store.py), every call that wrote the results, with its command line,
+    start and end."""
     prov = prov or provenance()
     v = prov["versions"]
-    rows = [("toolkit", v.get("totp-bench")), ("date (UTC)", prov["date_utc"]), ("CPU", prov["cpu"]),
-            ("Python", v.get("python"))]
+    rows = [("toolkit", v.get("totp-bench")), ("commit", prov.get("commit", "")), ("report written (UTC)", prov["date_utc"]),
+            ("CPU", prov["cpu"]), ("Python", v.get("python"))]
     rows += [(p, v.get(p)) for p in ("pin", "toppra", "cvxpy", "clarabel", "casadi", "numba", "numpy")]
+    for k, call in enumerate((meta or {}).get("calls", []), 1):
+        argv = " ".join(str(a) for a in call.get("argv", []))
+        rows.append((f"call {k}", f"`totp-bench {argv}`: {call.get('start_utc', '?')} to {call.get('end_utc', '?')}, "
+                                  f"{call.get('ran', '?')} run(s) of {call.get('jobs', '?')} (commit "
+                                  f"{call.get('commit', '?')})"))
     lines = [f"# {title}", "", "| | |", "|---|---|"] + [f"| {a} | {b} |" for a, b in rows]
     return "\n".join(lines) + "\n"

@@ -13,11 +13,13 @@ import pandas as pd
 
 from ..experiments.paper import published
 from ..problem.scenario import PAPER_POINTS
+from .findings import findings
 from .markdown import header, table
 from .report import limitations
 from .tables import prepare, scenario_tables
 
 COLS = ["first_success_episode", "convergence_episode", "computation_time", "return", "execution_time"]
+EPISODE_COLS = ("first_success_episode", "convergence_episode")   # means over every run that has one
 LEARNERS = ("iql", "iavrl")
 NA = "-"    # no figure on one side: the paper's grid was not run, or the paper gives none
 # Table 1/3 columns: (key, label, with an ours/paper ratio column)
@@ -48,11 +50,18 @@ def _ours(df, solver, M=None, prior=None, points=None):
     if prior is not None:
         sel = sel[sel.variant.str.contains(f"prior={str(prior).lower()}")]
     ok = sel[sel.ok]
+    # the one population of each figure, in every table of the report (tables.aggregate too):
+    # episodes over every run that has one (a failed final exploitation still had its first
+    # success), return and execution time over the ok runs, computation time ok and failed apart
     out = {c: (ok[c].mean() if len(ok) else np.nan) for c in COLS}
-    out["computation_time"] = sel.computation_time.mean() if len(sel) else np.nan
+    for c in EPISODE_COLS:
+        out[c] = sel[c].mean() if len(sel) and sel[c].notna().any() else np.nan
+    out["computation_time"] = ok.computation_time.mean() if len(ok) else np.nan
+    bad = sel[~sel.ok]
+    out["computation_time_failed"] = bad.computation_time.mean() if len(bad) else np.nan
     conv = sel.converged.astype(str).str.lower() if "converged" in sel else pd.Series(dtype=str)
     out["converged"] = f"{(conv == 'true').sum()}/{len(sel)}" if len(sel) and solver in ("iql", "iavrl", "q-learning") else ""
-    out["runs"] = f"{len(ok)}/{len(sel)}"
+    out["runs"] = f"{len(ok)}/{len(sel)}" + (" (partly failed)" if 0 < len(ok) < len(sel) else "")
     return out
 
 
@@ -100,6 +109,8 @@ def _main_table(df, spec, with_prior):
                 r[f"{label} paper"] = b if g["paper"] else NA
                 if with_ratio:
                     r[ratio_label(label)] = (ratio(a, b) if g["paper"] else NA) if learner else ""
+                if key == "computation_time":   # "ours" above: the ok runs
+                    r[f"{label} failed runs ours"] = o["computation_time_failed"]
             r["converged ours"] = o["converged"]
             r["converged paper"] = {True: "yes", False: "no"}.get(p.get("converged"), "") if g["paper"] else NA
             rows.append(r)
@@ -144,8 +155,11 @@ def _prior_table(df, spec):
 
 def _notes(df, spec):
     """The lines under Table 1/3: what a ratio is, and which grids are not the paper's."""
-    lines = ['"ours/paper": the ours cell (mean over the seeds; episodes over the successful runs, '
-             'computation time over all) over the paper\'s, for IQL and IAVRL; "-" where either is missing.']
+    lines = ['"ours": the mean over the seeds of the cell: episodes over every run that has one (a run whose final '
+             'exploitation is infeasible still had its first success), return, execution time and computation '
+             'time over the ok runs (the computation time of the failed runs in its own column, "failed runs"); "(partly failed)" '
+             'marks a cell whose means leave failed runs out. "ours/paper": the ours cell over the paper\'s, for '
+             'IQL and IAVRL (computation time: the ok runs\'); "-" where either is missing.']
     other = [g["label"] for g in _grids(df, spec) if not g["paper"]]
     if other:
         lines.append(f"Not the paper's grid ({PAPER_POINTS} selective points x "
@@ -154,11 +168,20 @@ def _notes(df, spec):
     return "\n\n".join(lines)
 
 
-def reproduce_report(frame, which="all") -> str:
+FINDINGS_NOTE = ("Each verdict comes from the rule in its last column, on the runs below (reports/findings.py); "
+                 "held / refuted / partly are about our model of the robot under our readings of the text "
+                 "(docs/rl-readings.md gives, per claim, the reading that comes closest to the paper).")
+
+
+def reproduce_report(frame, which="all", meta=None) -> str:
     df = prepare(frame)
     pub = published()
     want = {"table1", "table2", "table3", "table4"} if which == "all" else {which}
-    parts = [header("totp-bench: the paper's Tables 1-4 reproduced")]
+    parts = [header("totp-bench: the paper's Tables 1-4 reproduced", meta=meta)]
+    found = findings(frame) if which == "all" else None
+    if found is not None and len(found):
+        parts.append("## Findings: the paper's claims (sections 6.2-7) against our runs\n\n"
+                     + table(found) + "\n\n" + FINDINGS_NOTE + "\n")
     t1 = df[df.tag == "table1"]
     t3 = df[df.tag == "table3"]
     if want & {"table1"} and len(t1):

@@ -1,7 +1,45 @@
-"""The progress line of `totp-bench run` while a grid learner runs (the callback the solver calls
-after each chunk of episodes: solvers/_learn.GridLearner.progress)."""
+"""The progress lines of `totp-bench run`: while a grid learner runs (the callback the solver
+calls after each chunk of episodes: solvers/_learn.GridLearner.progress), and while a solver's
+warm-up loads its compiled code (loading_line, for run, compare and reproduce)."""
 
+import threading
 import time
+from contextlib import contextmanager
+
+from tqdm import tqdm
+
+LOADING_DELAY = 2.0   # a warm-up longer than this gets a progress line [s]
+
+
+@contextmanager
+def loading_line(name, stream, delay=LOADING_DELAY, every=0.5):
+    """Within the block (a solver's warm-up: evaluation/run.warm_up), a tqdm line "NAME: loading
+    compiled code (numba cache) (00:05)" on `stream`, shown once the block has lasted `delay`
+    seconds and refreshed every `every` seconds by a thread (the warm-up itself reports
+    nothing); a shorter block shows nothing. The line is removed at the end on a terminal."""
+    stop = threading.Event()
+    t0 = time.monotonic()
+
+    def tick():
+        if stop.wait(delay):
+            return
+        bar = tqdm(total=None, desc=f"{name}: loading compiled code (numba cache)", bar_format="{desc} ({elapsed})",
+                   file=stream, leave=False, initial=0)
+        bar.start_t = bar._time() - (time.monotonic() - t0)   # the elapsed time of the whole block
+        bar.refresh()
+        try:
+            while not stop.wait(every):
+                bar.refresh()
+        finally:
+            bar.close()
+
+    thread = threading.Thread(target=tick, name=f"loading {name}", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
 
 
 class RunProgress:

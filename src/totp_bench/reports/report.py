@@ -43,8 +43,8 @@ def robot_notes(names) -> str:
     return "\n".join(lines)
 
 
-def sweep_report(frame, title="totp-bench comparison") -> str:
-    parts = [header(title)]
+def sweep_report(frame, title="totp-bench comparison", meta=None) -> str:
+    parts = [header(title, meta=meta)]
     for sub, tab in scenario_tables(frame):
         parts.append(f"## {sub}\n\n{table(tab)}\n")
     parts.append(limitations(frame))

@@ -1,5 +1,6 @@
 """The files of one `totp-bench run`: summary.csv (one row), trajectory.csv (one row per grid
-point), trajectory_<rate>hz.csv (one row per controller sample: the file a drive is given),
+point), trajectory_<rate>hz.csv (one row per controller sample: the file a drive is given; both
+trajectory files start with the '#' header of evaluation/trajectory.py),
 summary.md, learning_curve.csv (learners), run.json (settings, seeds, versions, check,
 certification rounds).
 
@@ -11,11 +12,14 @@ import json
 import numpy as np
 import pandas as pd
 
+from .. import __version__
+from ..evaluation.checker import EXECUTABLE_TOL_PCT
 from ..evaluation.run import SUMMARY_COLUMNS
-from ..evaluation.trajectory import (controller_name, controller_table, trajectory, trajectory_columns,
-                                     trajectory_table)
+from ..evaluation.trajectory import (UNITS, controller_name, controller_table, header_lines, joint_types, trajectory,
+                                     trajectory_columns, trajectory_table)
+from ..model.path import find_path_file
 from ..provenance import provenance
-from ..atomic import write_frame, write_text
+from ..atomic import discard, together, write_frame, write_text
 from .markdown import fmt
 
 
@@ -68,10 +72,34 @@ def _jsonable(x):
     return x
 
 
+def trajectory_header(result, scenario: dict | None, kind: str, rows: int):
+    """The header lines of a trajectory file of this run (evaluation/trajectory.py: HEADER_KEYS);
+    kind "grid" (trajectory.csv) or "samples" (trajectory_<rate>hz.csv)."""
+    row, sol, pr, cert = result.row, result.solution, result.problem, result.certification
+    given = (scenario or {}).get("path")
+    path_file = find_path_file(given).resolve() if given is not None else pr.robot.default_path
+    fields = {"kind": kind, "robot": pr.robot.name, "robot_folder": pr.robot.folder, "path": pr.path.name,
+              "path_file": path_file, "torque": pr.torque, "friction": pr.friction, "scheme": pr.scheme,
+              "discretisation": pr.disc.kind, "points": pr.N, "initial_points": row.get("initial_points", pr.N),
+              "solver": row["solver"], "status": sol.status}
+    if result.check is not None:
+        fields["rate_hz"] = f"{result.check.rate:g}"
+        fields["tolerance_pct"] = f"{cert.tolerance_pct if cert else EXECUTABLE_TOL_PCT:g}"
+    fields["certified"] = ("yes" if cert.certified else "no") if cert else "not asked"
+    fields.update(rows=rows, joints=", ".join(pr.robot.joint_names), joint_types=", ".join(joint_types(pr.robot)),
+                  units=UNITS, version=f"totp-bench {__version__}")
+    return header_lines({k: v for k, v in fields.items() if v is not None})
+
+
 def write_run(outdir, result, scenario: dict | None = None):
-    """Write every file of one run into outdir; returns the list of paths written."""
+    """Write every file of one run into outdir, all or nothing (atomic.together: a full disk leaves
+    the folder as it was, and says so); returns the list of paths written."""
     from pathlib import Path
-    outdir = Path(outdir)
+    with together(Path(outdir)):
+        return _write_run(Path(outdir), result, scenario)
+
+
+def _write_run(outdir, result, scenario):
     row, sol, pr = result.row, result.solution, result.problem
     prov = provenance()
     files = {}
@@ -97,10 +125,13 @@ def write_run(outdir, result, scenario: dict | None = None):
     stale_files = ["trajectory.csv", "learning_curve.csv"] + [p.name for p in outdir.glob("trajectory_*hz.csv")]
     for stale in stale_files:  # no leftovers of an earlier run in outdir
         if stale not in files and (outdir / stale).exists():
-            (outdir / stale).unlink()
+            discard(outdir / stale)
     written = []
     for name, frame in files.items():
-        write_frame(outdir / name, frame, exact_columns=("t", "s", "sd") if name.startswith("trajectory") else ())
+        traj = name.startswith("trajectory")
+        head = trajectory_header(result, scenario, "grid" if name == "trajectory.csv" else "samples", len(frame)) \
+            if traj else ()
+        write_frame(outdir / name, frame, exact_columns=("t", "s", "sd") if traj else (), comments=head)
         written.append(outdir / name)
     for name, text in texts.items():
         write_text(outdir / name, text)

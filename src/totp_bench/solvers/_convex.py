@@ -15,7 +15,8 @@ from ._rows import Rows
 SOLVED = "Solved"
 INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
 COMPILED = Cache("compiled SOCPs", "the cvxpy program of one set of rows (socp, scp)",
-                 "the process; filled by socp and scp, a hit skips the canonicalisation (about 0.1 s at N = 527)", 8)
+                 "one timed solve (per_solve); filled by socp and scp, a hit skips the canonicalisation (about "
+                 "0.1 s at N = 527): scp's iterations and casadi's warm start reuse it", 8, per_solve=True)
 
 
 def _per_point(C: np.ndarray) -> sp.csr_matrix:

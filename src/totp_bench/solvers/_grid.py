@@ -51,6 +51,23 @@ ONGOING, SUCCESS, VIOLATION = 0, 1, 2          # the outcome of a step (`transit
 TIES_RANDOM, TIES_LOWEST, TIES_HIGHEST = 0, 1, 2
 TIES = ("random", "lowest", "highest")        # the `ties` settings, in the order of the constants
 TERMINAL_TESTS = ("actions", "states")        # the `terminal_test` settings (section 5.1 step 3)
+PRIOR_ACTIONS = ("trajectory", "positive", "none")   # the `prior_actions` settings (section 5.1 step 3, 6.1)
+PRIOR_LIMITS = ("constant", "active")              # the `prior_limits` settings (section 5.1 step 3)
+
+
+@dataclass(frozen=True)
+class PriorReading:
+    """How section 5.1 step 3's prior knowledge is read (docs/rl-readings.md, with the measured
+    effect of each): `test` of its terminal set ("actions" / "states"); which `actions` get a prior
+    Q value: every action step of the NIGM trajectory before the terminal set, + or - ("trajectory",
+    the paper's 6.1 text), only its + ones ("positive"), or none (the terminal set alone); the
+    `limits` NIGM plans under ("constant": the text, "the NIGM trajectory under constant torque
+    limits"; "active": the problem's own); `levels`, the grid NIGM plans on (0 = the learner's M;
+    else its own, its profile floored onto the learner's levels)."""
+    test: str = "actions"
+    actions: str = "trajectory"
+    limits: str = "constant"
+    levels: int = 0
 
 Grid = namedtuple("Grid", "s delta M args T kT")
 # The grid MDP as the kernels see it: points s, level spacing delta, levels 0..M, the problem's
@@ -226,7 +243,7 @@ def _nigm_levels(problem, delta, M, what):
     return L, B
 
 
-def _prior_knowledge(problem, delta, M, test="actions"):
+def _prior_knowledge(problem, delta, M, reading=PriorReading()):
     """Section 5.1 step 3: the NIGM trajectory under constant torque limits, checked under the
     active ones. Its last part "that does not violate constraints" is the terminal set: with
     test = "actions" (the default) the longest suffix whose every step is an action of this MDP
@@ -234,15 +251,25 @@ def _prior_knowledge(problem, delta, M, test="actions"):
     read literally, the longest suffix whose every STATE has a non-empty u-interval (19)-(20),
     whose steps need not be actions (`terminal_non_actions` counts those that are not). Before it,
     each step that is an action carries a prior value, positive if it leads to a non-violating
-    state, negative if not. Returns (T, kT, prior arrays, info)."""
-    base = problem if problem.torque == "constant" else problem.variant(torque="constant")
-    L, _ = _nigm_levels(base, delta, M, "prior knowledge")
+    state, negative if not. `reading` (PriorReading) gives the other readings. Returns (T, kT,
+    prior arrays, info)."""
+    limits = "constant" if reading.limits == "constant" else problem.torque
+    base = problem if problem.torque == limits else problem.variant(torque=limits)
+    if reading.levels in (0, M):
+        L, _ = _nigm_levels(base, delta, M, "prior knowledge")
+    else:   # NIGM on its own grid, floored onto ours
+        own = grid_delta(base, reading.levels)
+        L, _ = _nigm_levels(base, own, reading.levels, "prior knowledge")
+        L = np.minimum(np.floor(L * own / delta + 1e-9), M).astype(np.int64)
     ok, state_ok = pair_ok(L, problem.s, delta, M, problem.kernel_args)
-    kT = followable_suffix(L, ok if test == "actions" else state_ok[:-1])
+    kT = followable_suffix(L, ok if reading.test == "actions" else state_ok[:-1])
     has_action = ok[:kT]
     leads_ok = np.append(state_ok[1:kT], True)       # the step before kT leads onto the terminal set
     sign = np.where(leads_ok, 1, -1)[has_action].astype(np.int64)
     prior = (np.arange(kT)[has_action], L[:kT][has_action], L[1:kT + 1][has_action], sign)
+    keep = {"trajectory": np.ones(sign.size, np.bool_), "positive": sign > 0,
+            "none": np.zeros(sign.size, np.bool_)}[reading.actions]
+    prior = tuple(np.ascontiguousarray(a[keep]) for a in prior)
     info = {"prior_violating_states": int(np.sum(~state_ok[:-1])), "prior_outside_range": int(kT - np.sum(has_action)),
             "terminal_non_actions": int(np.sum(~ok[kT:]))}
     return _terminal(L, kT), int(kT), prior, info
@@ -257,15 +284,15 @@ def _braking_curve(problem, delta, M):
     return _terminal(L, kT), int(kT)
 
 
-def build_mdp(problem, M, terminal, terminal_test="actions"):
+def build_mdp(problem, M, terminal, reading=PriorReading()):
     """The grid MDP of `problem` on M levels with terminal set "prior" (section 5.1 step 3, read
-    by `terminal_test`), "braking" (NIGM's final braking curve) or "none" (only (N-1, 0)). Raises
-    ValueError if the NIGM trajectory the terminal set needs does not exist."""
+    by `reading`: PriorReading), "braking" (NIGM's final braking curve) or "none" (only (N-1, 0)).
+    Raises ValueError if the NIGM trajectory the terminal set needs does not exist."""
     delta = grid_delta(problem, M)
     empty = np.zeros(0, np.int64)
     prior, info = (empty, empty, empty, empty), {}
     if terminal == "prior":
-        T, kT, prior, info = _prior_knowledge(problem, delta, M, terminal_test)
+        T, kT, prior, info = _prior_knowledge(problem, delta, M, reading)
     elif terminal == "braking":
         T, kT = _braking_curve(problem, delta, M)
     elif terminal == "none":
@@ -276,7 +303,7 @@ def build_mdp(problem, M, terminal, terminal_test="actions"):
     return GridMDP(problem.s, delta, M, problem.kernel_args, T, kT, *prior, info)
 
 
-def posed_mdp(solver, problem, terminal, terminal_test="actions"):
+def posed_mdp(solver, problem, terminal, reading=PriorReading()):
     """How every grid solver's solve starts: its settings check, the checks of the path and of rest
     (`unposable`: computes the MVC, counted in the build time) and the grid MDP on `levels` levels.
     Returns (mdp, t0), t0 the start of the build time, or (a failed Solution, None)."""
@@ -288,7 +315,7 @@ def posed_mdp(solver, problem, terminal, terminal_test="actions"):
     if bad is not None:
         return bad, None
     try:
-        return build_mdp(problem, int(solver.settings.levels), terminal, terminal_test), t0
+        return build_mdp(problem, int(solver.settings.levels), terminal, reading), t0
     except ValueError as exc:
         return failed(solver.name, problem, "failed", str(exc), build_time=time.perf_counter() - t0), None
 

@@ -42,6 +42,7 @@ TAU = 0.995        # fraction to the boundary
 MU0 = 1e-4         # first barrier parameter (T is scaled to O(1) per step, the rows are O(1))
 MU_MIN = 1e-13
 MAX_ITER = 300
+NO_TRACE = np.zeros((0, 5))   # interior_point's trace argument when no trace is wanted
 
 
 # --- the rows, flat: row m belongs to segment seg[m] -------------------------------------------
@@ -149,10 +150,11 @@ def _merit(f, c, s, ds, a_p, mu, nu):
 
 
 @njit(cache=True)
-def interior_point(y0, dl, rows, w, tol, trace=np.zeros((0, 5))):
+def interior_point(y0, dl, rows, w, tol, trace):
     """KKT point of the problem of the module docstring from y0 (y0[0], y0[-1] kept: the ends);
-    w scales T to O(1) per step; trace (optional, rows per iteration): mu, KKT error, primal and
-    dual step, 1 if a step lowered the KKT error. Returns (y, lam, iterations, converged)."""
+    w scales T to O(1) per step; trace, rows per iteration: mu, KKT error, primal and dual step, 1
+    if a step lowered the KKT error (NO_TRACE for none; no default value: numba keys its disk cache
+    on a default array's identity, so a default made the cache miss in every process). Returns (y, lam, iterations, converged)."""
     N = y0.size
     seg = rows[0]
     M = seg.size
@@ -355,7 +357,7 @@ def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6, near=None):
     profiles = [y0]
     for _ in range(4):
         red = near_rows(rows, dl, profiles, margin)
-        y, lam, it, ok = interior_point(y0, dl, red, w, tol)
+        y, lam, it, ok = interior_point(y0, dl, red, w, tol, NO_TRACE)
         viol = max_violation(y, dl, rows)
         if not ok or viol <= 1e-9:
             break

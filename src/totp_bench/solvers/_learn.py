@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, INITIAL_POOL, LEARNER_CAPABILITIES, SUCCESS, TERMINAL_TESTS,
+from ._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, INITIAL_POOL, LEARNER_CAPABILITIES, PRIOR_ACTIONS, PRIOR_LIMITS,
+                    SUCCESS, TERMINAL_TESTS, PriorReading,
                     TIES, TIES_LOWEST, TIES_RANDOM, grown, headroom, pair_ok, posed_mdp, profile, rng_new, set_prior,
                     store_new, violates, visit, visited_states)
 from .base import Settings, Solution, Solver, failed
@@ -219,6 +220,13 @@ class LearnerSettings(Settings):
     terminal_test: str = "actions"   # step 3 "the last part that does not violate constraints": "actions" = every
                                      # step of it is an action (a snapped success stays feasible), "states" = every
                                      # state has a non-empty u-interval (the text read literally)
+    prior_actions: str = "trajectory"  # step 3 / 6.1: which actions get a prior Q value: "trajectory" = every action
+                                     # step of the NIGM trajectory before the terminal set (+ or -), "positive" = its +
+                                     # ones only, "none" = the terminal set alone
+    prior_limits: str = "constant"   # step 3: NIGM plans the prior under "constant" torque limits (the text) or the
+                                     # problem's own ("active")
+    prior_levels: int = 0            # step 3: the grid NIGM plans the prior on: 0 = the learner's M levels, else its own
+                                     # (its profile floored onto the learner's levels)
     max_episodes: int = 500_000      # section 6.1
     epsilon: float = 0.4             # "greed factor" of epsilon-greedy (section 6.1)
     epsilon_means: str = "explore"   # reading of 0.4: "explore" = P(random action), "greedy" = P(greedy action)
@@ -236,6 +244,7 @@ class LearnerSettings(Settings):
 
 
 CHOICES = {"epsilon_means": ("explore", "greedy"), "ties": TIES, "terminal_test": TERMINAL_TESTS,
+           "prior_actions": PRIOR_ACTIONS, "prior_limits": PRIOR_LIMITS,
            "exploit_after": ("success", "every"), "explore_among": ("untried", "non-negative"),
            "violation_step": ("penalty", "double"), "success_update": ("reward", "final-reward")}
 
@@ -272,7 +281,8 @@ class GridLearner(Solver):
 
     def solve(self, problem) -> Solution:
         st = self.settings
-        mdp, t0 = posed_mdp(self, problem, "prior" if st.prior else "braking", st.terminal_test)
+        reading = PriorReading(st.terminal_test, st.prior_actions, st.prior_limits, int(st.prior_levels))
+        mdp, t0 = posed_mdp(self, problem, "prior" if st.prior else "braking", reading)
         if t0 is None:
             return mdp
         t1 = time.perf_counter()

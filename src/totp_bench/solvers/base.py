@@ -90,6 +90,13 @@ class Solver(ABC):
 
     warm_startable: bool = False   # solve() takes warm=(s, sd), a profile on other points
 
+    def warm_up(self, problem) -> None:
+        """Load the compiled code of every path a timed solve takes (numba's disk cache), on a
+        small problem (evaluation/run.warm_up): one solve, unless a solver's timed solve reaches
+        code a small solve does not (the proof of reachability.proven, say), which it then loads
+        too."""
+        self.solve(problem)
+
     @abstractmethod
     def solve(self, problem) -> Solution:
         """Solve the DiscreteProblem; never raise for an infeasible or failed solve: return a

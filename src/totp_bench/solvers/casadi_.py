@@ -36,13 +36,14 @@ from ..caches import Cache
 from ..errors import ProblemError
 from ._rows import Rows, make_feasible, row_blocks
 from .base import Capabilities, Settings, Solution, Solver, failed, register, solver_class, unposable
-from .reachability import proven
+from .reachability import load_proof, proven
 from .settings import invalid_settings
 
 WARM_STARTS = ("scp", "socp", "none")
 IPOPT_STATUS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "feasible"}
 GRAPHS = Cache("CasADi NLP graphs", "the IPOPT interface of one (N, R, scheme, options)",
-               "the process; filled by casadi, a hit skips building the graph (about 0.1 s at N = 527)", 8)
+               "one timed solve (per_solve); filled by casadi, a hit skips building the graph (about 0.1 s at "
+               "N = 527)", 8, per_solve=True)
 # IPOPT from a nearby profile: start close to the central path, not at the default mu = 0.1
 WARM_IPOPT = {"ipopt.mu_init": 1e-5, "ipopt.warm_start_init_point": "yes", "ipopt.bound_push": 1e-8,
               "ipopt.bound_frac": 1e-8}
@@ -130,6 +131,9 @@ class Casadi(Solver):
     setting_choices = {"warm_start": WARM_STARTS}
     warm_startable = True
 
+    def warm_up(self, problem) -> None:
+        load_proof(problem, self.solve(problem))   # its "optimal" is held to the proof (proven)
+
     def solve(self, problem, warm=None) -> Solution:
         """warm = (s, sd): a profile on other points (the previous round of certified refinement)
         to start IPOPT from, interpolated in x = sd^2; if IPOPT's point from there is not usable,
@@ -162,12 +166,12 @@ class Casadi(Solver):
         ipopt_status, y, iters = self.run_ipopt(solver, rows, y0)
         t_solved = time.perf_counter()
         extras = {"ipopt_status": ipopt_status, "ipopt_iterations": iters, "compiled_from_cache": cached,
-                  "warm_start": st.warm_start if (warm is not None and warm.ok) else "none",
+                  "ipopt_time": t_solved - t_built, "warm_start": st.warm_start if (warm is not None and warm.ok) else "none",
                   "warm_start_time": t_warm - t_start, "graph_time": t_built - t_warm}
         if warm is not None:
             extras["warm_start_status"] = warm.status
-        sol = self.result(problem, rows, ipopt_status, y, warm, extras)
-        sol.build_time, sol.solve_time = t_built - t_start, t_solved - t_built
+        sol = self.result(problem, rows, ipopt_status, y, warm, extras)   # (the proof included: timed)
+        sol.build_time, sol.solve_time = t_built - t_start, time.perf_counter() - t_built
         return sol
 
     def solve_from(self, problem, warm) -> Solution | None:
@@ -189,11 +193,11 @@ class Casadi(Solver):
         ipopt_status, y, iters = self.run_ipopt(solver, rows, y0)
         t_solved = time.perf_counter()
         extras = {"ipopt_status": ipopt_status, "ipopt_iterations": iters, "compiled_from_cache": cached,
-                  "warm_start": "given profile (previous refinement round)", "graph_time": t_built - t_start}
+                  "ipopt_time": t_solved - t_built, "warm_start": "given profile (previous refinement round)", "graph_time": t_built - t_start}
         sol = self.result(problem, rows, ipopt_status, y, None, extras)   # no fallback: None instead
         if not sol.ok:
             return None
-        sol.build_time, sol.solve_time = t_built - t_start, t_solved - t_built
+        sol.build_time, sol.solve_time = t_built - t_start, time.perf_counter() - t_built
         return sol
 
     def warm_start(self, problem) -> Solution | None:

@@ -509,6 +509,15 @@ def certified_bound(problem, sd):
     return polish(problem, sd, hi, lo, near=near)
 
 
+def load_proof(problem, sol: Solution) -> None:
+    """Run the proof's code (certified_bound: the controllable sets, the interior point and its
+    certificate; verify_steps) once on a small problem with a feasible profile sol: the warm-up of
+    every solver whose timed solve may reach it (Solver.warm_up), since a small solve seldom does."""
+    if sol.ok:
+        certified_bound(problem, sol.sd)
+        verify_steps(problem.s, np.ascontiguousarray(sol.sd, dtype=float), problem.kernel_args)
+
+
 PROOF_RTOL = 1e-7   # a local method's "optimal" stands when its T is within this of the certified bound
 
 
@@ -518,6 +527,15 @@ def proven(problem, sol: Solution) -> Solution:
     or why no bound exists. Other statuses pass through. Adds T_lower_bound, optimality_gap."""
     if sol.status != "optimal":
         return sol
+    t0 = time.perf_counter()
+    try:
+        return _held_to_the_proof(problem, sol)
+    finally:   # the proof is part of the solve: its time counts in solve_time
+        sol.extras["proof_time"] = time.perf_counter() - t0
+        sol.solve_time += sol.extras["proof_time"]
+
+
+def _held_to_the_proof(problem, sol: Solution) -> Solution:
     res = certified_bound(problem, sol.sd)
     T = execution_time(problem.s, sol.sd)
     bound = res.get("T_lower_bound", float("nan"))
@@ -567,6 +585,9 @@ class Reachability(Solver):
     capabilities = Capabilities(viscous_friction=True, speed_dependent_torque=True)
     Settings = ReachabilitySettings
     setting_choices = {"greedy_failure": GREEDY_FAILURE}
+
+    def warm_up(self, problem) -> None:
+        load_proof(problem, self.solve(problem))
 
     def solve(self, problem) -> Solution:
         bad = invalid_settings(self, problem)

@@ -31,7 +31,7 @@ from ..problem.profile import execution_time
 from ._convex import SOLVED, clarabel_options, convex_model
 from ._rows import Rows, make_feasible, tangent_bound
 from .base import Capabilities, Settings, Solution, Solver, register
-from .reachability import proven
+from .reachability import load_proof, proven
 from .settings import invalid_settings
 from .socp import APPROXIMATIONS, SOCP, SOCPSettings
 
@@ -75,6 +75,9 @@ class SCP(Solver):
     capabilities = Capabilities(viscous_friction=True, speed_dependent_torque=True)
     Settings = SCPSettings
     setting_choices = {"start_approximation": APPROXIMATIONS}
+
+    def warm_up(self, problem) -> None:
+        load_proof(problem, self.solve(problem))   # its "optimal" is held to the proof (proven)
 
     def solve(self, problem) -> Solution:
         st = self.settings

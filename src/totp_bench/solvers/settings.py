@@ -24,6 +24,7 @@ RANGES = {   # numeric settings: finite, within [low, high]
     "seed": (0, 2**32 - 1), "levels": (2, MAX_LEVELS), "max_episodes": (1, MAX_EPISODES),
     "patience": (0, MAX_EPISODES), "epsilon": (0.0, 1.0), "alpha": (0.0, 1.0), "gamma": (0.0, 1.0),
     "rho": (0.0, 1.0), "mu": (0.0, 1e6), "prior_reward": (0.0, 1e9), "prior_penalty": (0.0, 1e9),
+    "prior_levels": (0, MAX_LEVELS),
     "tol": (1e-16, 1.0), "opt_tol": (0.0, 1.0), "max_walk": (1, 100_000), "passes": (1, 100),
     "clarabel_tol": (1e-16, 1.0), "clarabel_max_iter": (1, 100_000), "feas_tol": (0.0, 1.0),
     "constr_viol_tol": (1e-16, 1.0), "max_iter": (1, 100_000), "rel_tol": (0.0, 1.0),
@@ -126,6 +127,11 @@ def make_settings(name: str, overrides: dict | None = None, settings_file_path: 
     path = settings_file_path or settings_file(name)
     if path is not None:
         doc = load_toml(path, SettingsError)
+        if "settings" in doc:
+            outside = [k for k in doc if k != "settings"]
+            if outside:   # read nowhere: refused, not ignored (the CLI and the Python API alike)
+                raise SettingsError(f"{path}: '{outside[0]}' is outside the [settings] table, where it would be "
+                                    "ignored")
         doc = doc.get("settings", doc)
         if not isinstance(doc, dict):
             raise SettingsError(f"{path}: [settings] must be a table")

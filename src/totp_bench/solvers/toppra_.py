@@ -48,7 +48,7 @@ from ..problem.problem import violated_at_rest
 from ..problem.profile import execution_time
 from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
 from .settings import invalid_settings
-from .reachability import proven
+from .reachability import load_proof, proven
 
 APPROXIMATIONS = ("mvc-tangent", "velocity-bound")
 X_FLOOR = 1e-12        # floor of X_k and x* where the MVC is 0 (any x* > 0 gives a valid bound)
@@ -222,6 +222,9 @@ class Toppra(Solver):
     capabilities = Capabilities(viscous_friction=False, speed_dependent_torque=False)
     Settings = ToppraSettings
     setting_choices = {"approximation": APPROXIMATIONS}
+
+    def warm_up(self, problem) -> None:
+        load_proof(problem, self.solve(problem))   # its "optimal" is held to the proof (proven)
 
     def solve(self, problem) -> Solution:
         st = self.settings

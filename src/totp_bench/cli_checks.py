@@ -1,0 +1,114 @@
+"""Checks of the command line before anything runs, apart from cli.py: options that contradict
+each other (where one would silently win), empty lists, settings files with keys outside their
+[settings] table, and the bound on the check rate. Each refusal is a TotpError naming the
+options or the file (the CLI: one line on stderr, exit 2)."""
+
+import math
+
+from .errors import SettingsError, TotpError
+
+MIN_RATE, MAX_RATE = 1.0, 1e6   # Hz: --rate of the check (a controller rate; 1 MHz is a 1 us period)
+
+
+def check_rate(rate: float):
+    if not (math.isfinite(rate) and MIN_RATE <= rate <= MAX_RATE):
+        raise TotpError(f"--rate {rate:g}: must be a controller rate in [{MIN_RATE:g}, {MAX_RATE:g}] Hz")
+
+
+def check_grid_options(args):
+    """--grid NxM gives N and M: with --points or --levels one of them would silently win."""
+    if args.grid is None:
+        return
+    for opt, val in (("--points", args.points), ("--levels", args.levels)):
+        if val is not None:
+            raise TotpError(f"--grid {args.grid} and {opt} {val}: --grid gives N and M, drop {opt}")
+
+
+def check_run_options(args):
+    """`run`: --grid against --points/--levels, --unscaled, and each setting given once."""
+    check_grid_options(args)
+    if args.unscaled and not args.selective:
+        raise TotpError("--unscaled needs --selective (the paper's raw thresholds of the selective discretisation)")
+    if args.unscaled and (args.points is not None or args.grid is not None):
+        opt = f"--points {args.points}" if args.points is not None else f"--grid {args.grid}"
+        raise TotpError(f"--unscaled and {opt}: --unscaled takes the paper's raw thresholds, no target N; drop one")
+    sets = set_keys(args.set)
+    for opt, key, given in (("--seed", "seed", args.seed), ("--prior", "prior", args.prior),
+                            ("--levels" if args.grid is None else "--grid", "levels",
+                             args.levels if args.grid is None else args.grid)):
+        if given is not None and key in sets:
+            raise TotpError(f"{opt} {given} and --set {key}={sets[key]}: give {key} once")
+
+
+def check_sweep_options(args):
+    """`compare` and `reproduce`: --rerun and --keep-failed exclude each other."""
+    if args.rerun and args.keep_failed:
+        raise TotpError("--rerun runs every row again, so --keep-failed has nothing to keep: drop one")
+
+
+def check_compare_options(args):
+    """`compare`: the sweep options, --grid, the lists (none empty) and the --set keys that the
+    sweep sets itself."""
+    check_sweep_options(args)
+    check_grid_options(args)
+    for opt in ("points", "levels", "grid", "torque", "friction", "scheme"):
+        text = getattr(args, opt)
+        if text is not None and not [t for t in str(text).split(",") if t.strip()]:
+            raise TotpError(f"--{opt} {text!r}: an empty list; give at least one value")
+    sets = set_keys(args.set)
+    if "seed" in sets:
+        raise TotpError(f"--set seed={sets['seed']}: compare gives each run its seed (0 .. R-1 of --repeat); drop it")
+    given = args.levels if args.grid is None else args.grid
+    if given is not None and "levels" in sets:
+        raise TotpError(f"{'--levels' if args.grid is None else '--grid'} {given} and --set levels={sets['levels']}: "
+                        "give levels once")
+
+
+def set_keys(items) -> dict:
+    """key -> value of the --set items; a key given twice is refused (the last would win)."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise TotpError(f"--set {item!r}: expected key=value")
+        key, val = (t.strip() for t in item.split("=", 1))
+        if key in out:
+            raise TotpError(f"--set {key}={out[key]} and --set {key}={val}: give each setting once")
+        out[key] = val
+    return out
+
+
+def check_settings_files(names):
+    """The settings file of each solver named (on the search path), if any: every key inside its
+    [settings] table (a key beside the table would be ignored). The values are checked where the
+    settings are made (solvers/settings.py)."""
+    from .solvers.settings import settings_file
+    from .tomlfile import load_toml
+    for name in sorted(set(names)):
+        path = settings_file(name)
+        if path is None:
+            continue
+        doc = load_toml(path, SettingsError)
+        outside = [k for k in doc if k != "settings"]
+        if "settings" in doc and outside:
+            raise SettingsError(f"{path}: {outside[0]!r} is outside the [settings] table, where it would be "
+                                "ignored; put every setting under [settings]")
+
+
+def check_compare_size(grid_flags, schemes, torques, frictions, points_list, levels_list, repeat):
+    """The run count of a `compare` (solvers x schemes x torques x frictions x N x M of the grid
+    solvers x repeat) within experiments.validate.MAX_JOBS, before its job list is built."""
+    from .experiments.validate import check_job_count
+    per_point = sum(len(levels_list) if grid else 1 for grid in grid_flags)
+    count = len(schemes) * len(torques) * len(frictions) * len(points_list) * per_point * repeat
+    check_job_count(count, f"compare: {len(grid_flags)} solver(s), {len(schemes)} scheme(s), {len(torques)} torque "
+                           f"mode(s), {len(frictions)} friction mode(s), {len(points_list)} N, {len(levels_list)} M, "
+                           f"--repeat {repeat}")
+
+
+def check_reproduce_size(table, repeat, grids, points):
+    """The run count of `reproduce` within MAX_JOBS, before its job list is built: the paper's job
+    lists grow linearly with --repeat, so two small lists give it exactly."""
+    from .experiments import paper
+    from .experiments.validate import check_job_count
+    one, two = (len(paper.jobs_for(table, r, grids, points)) for r in (1, 2))
+    check_job_count(one + (repeat - 1) * (two - one), f"reproduce {table} --repeat {repeat}")

@@ -1,0 +1,216 @@
+"""The paper's findings (sections 6.2-7), each held against our runs of its tables: one line a
+claim, with the paper's numbers, ours, and a verdict computed by a stated rule: "held", "refuted"
+or "partly" (some cells or parts hold, others do not), "not comparable" where our runs cannot
+decide it (failed runs on one side, say).
+
+Ours are means over the seeds of a cell (10 in the reference run); a mean over a cell with failed
+runs is over its ok runs and the line says so. The verdicts are about the paper's claims on OUR
+model of the robot (a GSK-RB03A1-class arm, reports/report.GSK_NOTE) under our readings of the
+text (docs/rl-readings.md); docs/rl-readings.md also gives, per claim, the reading closest to it."""
+
+import numpy as np
+import pandas as pd
+
+from ..experiments.paper import GRIDS, published
+from ..problem.scenario import PAPER_POINTS
+from .tables import prepare
+
+LEARNERS = ("iql", "iavrl")
+COLUMNS = ["claim", "paper", "ours", "verdict", "how decided"]
+
+
+def _cells(df, tag, solver, prior=None):
+    """{M: rows of that cell} for one solver of one table (527 selective points only)."""
+    sel = df[(df.tag == tag) & (df.solver == solver) & (df.points == PAPER_POINTS)
+             & (df.discretisation.astype(str) == "selective")]
+    if solver != "ni-like":
+        sel = sel[sel.grid_m.isin(GRIDS)]
+    if prior is not None:
+        sel = sel[sel.variant.str.contains(f"prior={str(prior).lower()}", regex=False)]
+    return {int(M): g for M, g in sel.groupby("grid_m")} if solver != "ni-like" else {0: sel}
+
+
+def _mean_ok(rows, col):
+    ok = rows[rows.ok]
+    return float(ok[col].mean()) if len(ok) else float("nan")
+
+
+def _conv(rows):
+    return int((rows.converged.astype(str).str.lower() == "true").sum()), len(rows)
+
+
+def _span(values, fmt="{:.1f}"):
+    v = [x for x in values if np.isfinite(x)]
+    if not v:
+        return "-"
+    lo, hi = min(v), max(v)
+    return fmt.format(lo) if np.isclose(lo, hi) else f"{fmt.format(lo)} to {fmt.format(hi)}"
+
+
+def _paper(pub, table, solver, prior=None):
+    """{M: the paper's row} for one solver of a published table."""
+    out = {}
+    for block in pub[table]:
+        for r in block["rows"]:
+            if r["solver"] == solver and (prior is None or r.get("prior") == prior):
+                out[block["levels"]] = r
+    return out
+
+
+def _failed_note(cells):
+    bad = [f"{M}: {int((~g.ok).sum())}/{len(g)} failed" for M, g in cells.items() if (~g.ok).any()]
+    return f" (means over ok runs; {', '.join(bad)})" if bad else ""
+
+
+def _pct_of_nilike(df, pub, tag, solver):
+    ni = _cells(df, tag, "ni-like")[0]
+    ni_ret = _mean_ok(ni, "return")
+    ours = {M: 100 * _mean_ok(g, "return") / ni_ret for M, g in _cells(df, tag, solver).items()}
+    pni = _paper(pub, "table1", "ni-like")
+    paper = {M: 100 * r["return"] / pni[M]["return"] for M, r in _paper(pub, "table1", solver).items()}
+    return ours, paper
+
+
+def _claim_convergence(df, pub):
+    lines = []
+    for solver, paper_says in (("iavrl", True), ("iql", False)):
+        counts = [_conv(g) for tag in ("table1", "table3") for g in _cells(df, tag, solver).values()]
+        done, runs = sum(c for c, _ in counts), sum(n for _, n in counts)
+        paper_cells = [r.get("converged") for t in ("table1", "table3") for r in _paper(pub, t, solver).values()]
+        p_yes = sum(1 for c in paper_cells if c)
+        if paper_says:
+            verdict = "held" if done == runs else ("partly" if done else "refuted")
+            claim = "IAVRL converges within 500,000 episodes (Tables 1, 3)"
+        else:
+            verdict = "refuted" if done > runs / 2 else ("partly" if done else "held")
+            claim = "IQL does not converge within 500,000 episodes (Tables 1, 3; Table 3 with prior: yes)"
+        lines.append((claim, f"{p_yes} of {len(paper_cells)} cells converge", f"{done} of {runs} runs converge",
+                      verdict, "our IQL stops when its exploitation return is unchanged for 1000 exploitations"
+                      if solver == "iql" else ""))
+    return lines
+
+
+def _claim_iavrl_better(df, pub):
+    ret = {s: _pct_of_nilike(df, pub, "table1", s) for s in LEARNERS}
+    conv = {s: {M: _mean_ok(g, "convergence_episode") for M, g in _cells(df, "table1", s).items()} for s in LEARNERS}
+    grids = sorted(ret["iavrl"][0])
+    ret_better = all(ret["iavrl"][0][M] > ret["iql"][0][M] for M in grids)
+    conv_better = all(conv["iavrl"][M] < conv["iql"][M] for M in grids if np.isfinite(conv["iql"][M]))
+    verdict = "held" if ret_better and conv_better else ("partly" if ret_better or conv_better else "refuted")
+    ours = (f"return % of NI-like: IAVRL {_span(ret['iavrl'][0].values())}, IQL {_span(ret['iql'][0].values())}; "
+            f"convergence episode: IAVRL {_span(conv['iavrl'].values(), '{:,.0f}')}, "
+            f"IQL {_span(conv['iql'].values(), '{:,.0f}')}")
+    paper = (f"return % of NI-like: IAVRL {_span(ret['iavrl'][1].values())}, IQL {_span(ret['iql'][1].values())}; "
+             "IQL never converges")
+    return [("IAVRL performs better than IQL, in return and in convergence rate (6.2.2, Tables 1-2)", paper, ours,
+             verdict, f"IAVRL converges sooner: {'yes' if conv_better else 'no'}; "
+                      f"its return is higher: {'yes' if ret_better else 'no'}")]
+
+
+def _claim_grid_and_level(df, pub):
+    lines = []
+    grow, span_ours, span_paper = {}, [], []
+    for s in LEARNERS:
+        ours, paper = _pct_of_nilike(df, pub, "table1", s)
+        grids = sorted(ours)
+        grow[s] = all(ours[b] >= ours[a] for a, b in zip(grids, grids[1:]))
+        span_ours.append(f"{s.upper()} {' -> '.join(f'{ours[M]:.2f}' for M in grids)}")
+        span_paper.append(f"{s.upper()} {' -> '.join(f'{paper[M]:.2f}' for M in sorted(paper))}")
+    verdict = "held" if all(grow.values()) else ("partly" if any(grow.values()) else "refuted")
+    lines.append(("The learners come closer to the optimum as the grid grows (M = 500 -> 2000; 6.2.2, Table 2)",
+                  "return % of NI-like: " + "; ".join(span_paper), "return % of NI-like: " + "; ".join(span_ours),
+                  verdict, ""))
+    vals = {s: _pct_of_nilike(df, pub, "table1", s) for s in LEARNERS}
+    all_ours = [v for s in LEARNERS for v in vals[s][0].values()]
+    inside = all(93.0 <= v <= 100.0 for v in all_ours)
+    lines.append(("The learners' returns reach 93-98 % of NI-like's (Table 2; 7: IQL 96.9 %, IAVRL 98.2 % at 2000)",
+                  "; ".join(f"{s.upper()} {_span(vals[s][1].values())} %" for s in LEARNERS),
+                  "; ".join(f"{s.upper()} {_span(vals[s][0].values())} %" for s in LEARNERS),
+                  "held" if inside else "partly", "within 93-100 %: " + ("every cell" if inside else "not every cell")))
+    return lines
+
+
+def _claim_slower(df, pub):
+    ni = float(_cells(df, "table1", "ni-like")[0].computation_time.mean())
+    t = {s: [float(g.computation_time.mean()) for g in _cells(df, "table1", s).values()] for s in LEARNERS}
+    slower = all(v > ni for s in LEARNERS for v in t[s])
+    pni = pub["table1"][0]["rows"][0]["computation_time"]
+    return [("The learners take more computation time than the direct planners NI-like and NIGM (6.2.2)",
+             f"NI-like {pni:g} s; IAVRL 20-73 s; IQL 7300-7343 s",
+             f"NI-like {ni:.3g} s; IAVRL {_span(t['iavrl'], '{:.3g}')} s; IQL {_span(t['iql'], '{:.3g}')} s",
+             "held" if slower else "refuted", "")]
+
+
+def _claim_prior(df, pub):
+    lines = []
+    for s in LEARNERS:
+        yes, no = _cells(df, "table3", s, True), _cells(df, "table3", s, False)
+        pyes, pno = _paper(pub, "table3", s, True), _paper(pub, "table3", s, False)
+        grids = sorted(yes)
+        # computation time: over the ok runs of both sides; a cell with no ok run on a side cannot decide
+        cut, cut_p, undecided = {}, {}, []
+        for M in grids:
+            a, b = _mean_ok(yes[M], "computation_time"), _mean_ok(no[M], "computation_time")
+            if np.isfinite(a) and np.isfinite(b):
+                cut[M] = 100 * (b - a) / b
+            else:
+                undecided.append(M)
+            cut_p[M] = 100 * (pno[M]["computation_time"] - pyes[M]["computation_time"]) / pno[M]["computation_time"]
+        note = _failed_note({**{f"{M} prior": g for M, g in yes.items()}, **{f"{M} no prior": g for M, g in no.items()}})
+        reduced = [M for M in cut if cut[M] > 0]
+        verdict = ("not comparable" if not cut else "held" if len(reduced) == len(grids)
+                   else "refuted" if not reduced else "partly")
+        paper_span = _span(cut_p.values())
+        lines.append((f"Prior knowledge cuts {s.upper()}'s computation time (Table 4; 7: by "
+                      f"{'77.5' if s == 'iql' else '37.9'} % at 527 x 500)",
+                      f"{paper_span} % less", f"{_span(cut.values())} % less (negative: more){note}", verdict,
+                      (f"no ok run on one side at M = {', '.join(map(str, undecided))}; " if undecided else "")
+                      + "over ok runs of both sides"))
+        conv = {M: (_mean_ok(yes[M], "convergence_episode"), _mean_ok(no[M], "convergence_episode")) for M in grids}
+        dec = {M: a < b for M, (a, b) in conv.items() if np.isfinite(a) and np.isfinite(b)}
+        earlier = sum(dec.values())
+        verdict = "not comparable" if not dec else ("held" if earlier == len(dec) else "refuted" if not earlier
+                                                    else "partly")
+        lines.append((f"Prior knowledge raises {s.upper()}'s convergence rate (6.2.2 on Tables 3-4)",
+                      "converges sooner with the prior", "convergence episode with / without: " + "; ".join(
+                          f"{M}: {a:,.0f} / {b:,.0f}" for M, (a, b) in conv.items() if np.isfinite(a) and np.isfinite(b))
+                      or "-", verdict, f"sooner in {earlier} of {len(dec)} comparable grids"))
+        gain = {M: 100 * (_mean_ok(yes[M], "return") / _mean_ok(no[M], "return") - 1) for M in grids}
+        gain = {M: v for M, v in gain.items() if np.isfinite(v)}
+        gain_p = {M: 100 * (pyes[M]["return"] / pno[M]["return"] - 1) for M in grids}
+        claim_up = s == "iql"   # 6.2.2: for IAVRL "the ... execution time did not improve"
+        up = sum(v > 0 for v in gain.values())
+        verdict = ("not comparable" if not gain else
+                   ("held" if up == len(gain) else "refuted" if not up else "partly") if claim_up else
+                   ("held" if up < len(gain) else "refuted"))
+        lines.append((f"Prior knowledge {'raises' if claim_up else 'does not raise'} {s.upper()}'s return (Table 4)",
+                      f"{_span(gain_p.values(), '{:+.2f}')} %", f"{_span(gain.values(), '{:+.2f}')} %{note}",
+                      verdict, f"higher in {up} of {len(gain)} comparable grids"))
+    return lines
+
+
+def _claim_torques(df):
+    rows = df[(df.tag == "table3") & (df.solver == "iavrl") & df.ok & (df.grid_m == 2000)]
+    rows = rows[rows.variant.str.contains("prior=true", regex=False)]
+    at = float(rows.max_grid_violation_pct.max()) if len(rows) else float("nan")
+    anywhere = float(rows.max_violation_pct.max()) if len(rows) else float("nan")
+    verdict = "not comparable" if not len(rows) else ("held" if anywhere <= 0.5 else "partly" if at <= 1e-6
+                                                       else "refuted")
+    return [("The torques of IAVRL's trajectory (prior, 527 x 2000) stay within the speed-dependent limits (Fig. 14)",
+             "within the limits (the torques at the grid points)",
+             f"worst over the runs: {at:.3g} % over at the grid points, {anywhere:.3g} % over anywhere at 1 kHz",
+             verdict, "held at the grid points, the paper's check; not between them, where the drive runs")]
+
+
+def findings(frame) -> pd.DataFrame:
+    """The findings table from the rows of a reproduce run (all four tables)."""
+    df = prepare(frame)
+    pub = published()
+    for tag, solvers in (("table1", ("ni-like", "iql", "iavrl")), ("table3", LEARNERS)):
+        for s in solvers:
+            cells = _cells(df, tag, s, None)
+            if not cells or any(len(g) == 0 for g in cells.values()) or (s != "ni-like" and len(cells) < len(GRIDS)):
+                return pd.DataFrame(columns=COLUMNS)   # not a run of the paper's grids: nothing to decide
+    lines = (_claim_convergence(df, pub) + _claim_iavrl_better(df, pub) + _claim_grid_and_level(df, pub)
+             + _claim_slower(df, pub) + _claim_prior(df, pub) + _claim_torques(df))
+    return pd.DataFrame(lines, columns=COLUMNS)
