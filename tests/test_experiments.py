@@ -258,3 +258,26 @@ def test_a_learning_curve_is_stored_beside_the_profile(tmp_path):
     assert all(np.array_equal(got[k], v) for k, v in arrays.items())
     (tmp_path / "profiles" / "k1.curve.npz").unlink()
     assert sorted(ResultStore(tmp_path).arrays("k1")) == ["s", "sd"]
+
+
+def test_a_resumed_sweep_keeps_every_call_and_whole_counts(tmp_path):
+    """sweep.json lists every call that wrote the folder (command line, start, end, commit, runs);
+    the report's header shows them; count columns are whole numbers in results.csv ("0", not "0.0",
+    also after a resume reads a column with blanks back); a failed run's reason is whole."""
+    from totp_bench.reports.report import sweep_report
+    run_sweep(_jobs(2), tmp_path, InProcess(), quiet=True, meta={"argv": ["compare", "first"]})
+    long_reason = "x" * 300 + " end"
+    bad = Job("nigm", discretisation="uniform", points=40, levels=10**9, tag="t")   # refused: a failed row
+    store = run_sweep(_jobs(3) + [bad], tmp_path, InProcess(), quiet=True, meta={"argv": ["compare", "second"]})
+    calls = store.read_meta()["calls"]
+    assert [c["argv"] for c in calls] == [["compare", "first"], ["compare", "second"]]
+    assert [c["ran"] for c in calls] == [2, 2] and all(c["start_utc"] <= c["end_utc"] for c in calls)
+    header = sweep_report(store.frame, meta=store.read_meta())
+    assert "`totp-bench compare first`" in header and "`totp-bench compare second`" in header
+    text = (tmp_path / "results.csv").read_text()
+    df = pd.read_csv(tmp_path / "results.csv", dtype=str, keep_default_na=False)
+    assert set(df.points) == {"40"} and not any(v.endswith(".0") for v in df.grid_m)
+    assert ".0," not in text.split("\n")[1].split("gsk_rb03a1")[0]
+    failed = df[df.status == "failed"].reason.iloc[0]
+    store.frame.loc[store.frame.status == "failed", "reason"] = long_reason
+    assert long_reason in sweep_report(store.frame) and failed

@@ -5,7 +5,8 @@ _kkt.interior_point made numba miss its cache in every process, 6-18 s a `run`).
 This process runs every timed code path of the solvers (numba_probe.run_paths: every solver
 under both schemes, certified refinement, the interior point and its certificate), which fills
 the disk cache with whatever it lacked; then a fresh process runs the same paths and must compile
-nothing and write no cache file."""
+nothing (numba writes a cache file only when it compiles; the files themselves are not compared:
+the suite's other worker may be filling the cache for other kernels meanwhile)."""
 
 import json
 import subprocess
@@ -18,21 +19,19 @@ from numba_probe import run_paths
 PROBE = Path(__file__).with_name("numba_probe.py")
 
 
-def cache_files() -> dict:
-    """numba's cache files of the package (index and data) with their modification times."""
+def cache_files() -> list:
+    """numba's cache files of the package (index and data)."""
     root = Path(totp_bench.__file__).parent
-    return {str(f): f.stat().st_mtime_ns for pattern in ("*.nbi", "*.nbc") for f in root.rglob(pattern)}
+    return [f for pattern in ("*.nbi", "*.nbc") for f in root.rglob(pattern)]
 
 
 def test_a_fresh_process_compiles_nothing():
     paths = run_paths()
     assert len(paths) == 28, paths   # 12 solvers and 2 extra paths, under each scheme
-    before = cache_files()
-    assert before, "numba wrote no cache file for the package"
+    assert cache_files(), "numba wrote no cache file for the package"
     out = subprocess.run([sys.executable, str(PROBE)], capture_output=True, text=True, timeout=600,
                          cwd=PROBE.parent)
     assert out.returncode == 0, out.stderr[-3000:]
     report = json.loads(out.stdout)
     assert report["paths"] == paths
     assert report["compiled"] == [], f"compiled again in a fresh process: {report['compiled']}"
-    assert cache_files() == before, "a fresh process wrote numba cache files"

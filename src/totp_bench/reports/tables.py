@@ -57,6 +57,13 @@ def _conv(series):
     return f"{(v == 'true').sum()}/{known.sum()}" if known.any() else ""
 
 
+def _reasons(reasons: pd.Series) -> str:
+    """The distinct reasons of a variant's failed runs, each whole (never cut), the most frequent
+    first, with its count where several runs share it."""
+    counts = reasons.astype(str).str.replace("|", "/", regex=False).value_counts()
+    return " / ".join(f"{r} ({n} runs)" if n > 1 else r for r, n in counts.items() if r)
+
+
 def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
     rows = []
     for label, g in df.groupby("variant", sort=False):
@@ -74,7 +81,7 @@ def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
             "time min [s]": ct.min() if len(ct) else np.nan,
             "time median [s]": ct.median() if len(ct) else np.nan,
             "time max [s]": ct.max() if len(ct) else np.nan,
-            "first success": g.first_success_episode.mean(),
+            "first success": g.first_success_episode.mean(),   # over every run that has one (paper_report too)
             "converged": _conv(g.converged) if "converged" in g else "",
             "convergence episode": g.convergence_episode.mean(),
             "max violation %": ok.max_violation_pct.max() if len(ok) else np.nan,
@@ -84,7 +91,7 @@ def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
             "final points": g.final_points.mean() if "final_points" in g and g.final_points.notna().any() else np.nan,
             "certification cost % of T": (100 * (ok.execution_time / ok.execution_time_uncertified - 1)).mean()
             if "execution_time_uncertified" in g and len(ok) and ok.certify_tolerance_pct.notna().any() else np.nan,
-            "reason": "; ".join(sorted(set(g.loc[~g.ok, "reason"].astype(str))))[:160],
+            "reason": _reasons(g.loc[~g.ok, "reason"]),
         })
     return pd.DataFrame(rows)
 
