@@ -44,14 +44,16 @@ def source_line(script: str, argv=None, stamp=None) -> str:
             + ", ".join(f"{k} {v}" for k, v in prov["versions"].items()) + ".")
 
 
-def write_results(name: str, title: str, body: str, frame=None, script: str | None = None, out=None) -> Path:
+def write_results(name: str, title: str, body: str, frame=None, script: str | None = None, out=None,
+                  name_as: str | None = None) -> Path:
     """Write results/NAME/NAME.md: "# TITLE (benchmarks/SCRIPT, commit C)", the source line, then
     BODY (markdown); with `frame` (a pandas DataFrame), also NAME.csv, each row with a commit
-    column. `out` replaces the folder results/NAME (a trial run). Prints the markdown; returns the
-    folder."""
+    column. `out` replaces the folder results/NAME (a trial run); `name_as` names the files in the
+    folder otherwise (results/readings/prior.md). Prints the markdown; returns the folder."""
     from totp_bench.atomic import write_frame, write_text
     script = script or Path(sys.argv[0]).name
     folder = Path(out) if out is not None else REPO / "results" / name
+    name = name_as or name
     stamp = code_commit()
     text = f"# {title} (benchmarks/{script}, commit {stamp})\n\n{source_line(script, stamp=stamp)}\n\n{body.strip()}\n"
     if frame is not None:

@@ -21,7 +21,7 @@ import time
 
 import pandas as pd
 
-from _bench import REPO, commit
+from _bench import REPO, write_results
 
 WARM_RUNS = 2
 CASES = [  # (label, solver, certify tolerance, scheme)
@@ -65,7 +65,7 @@ def fresh(solver_name, certify, scheme) -> dict:
     return res
 
 
-def main(out=REPO / "results" / "fresh", only=None):
+def main(out=None, only=None):
     """All CASES into `out`; with `only` (solver names), just those, printed and not written."""
     rows = []
     for label, name, certify, scheme in CASES:
@@ -82,20 +82,14 @@ def main(out=REPO / "results" / "fresh", only=None):
     if only:
         print(df.to_markdown(index=False, floatfmt=".4g"))
         return
-    out.mkdir(parents=True, exist_ok=True)
-    df.to_csv(out / "fresh.csv", index=False)
     met = int(df["target met"].sum())
-    text = (f"# Fresh process against warm (benchmarks/bench_fresh_process.py, commit {commit()})\n\n"
-            "Each row: a new Python process builds the reference problem (527 selective points, speed-dependent "
+    body = ("Each row: a new Python process builds the reference problem (527 selective points, speed-dependent "
             "torque, full friction; grid solvers 2000 levels), then `evaluation.run.run` as `totp-bench run` "
             f"calls it (warm-up first: load_time), then {WARM_RUNS} more runs in the same process (warm: their "
             "median). Computation time = the solver's build + solve (certify: the whole refinement loop). "
             "Target: fresh within 1.5x of warm or within 5 ms, whichever is larger.\n\n"
-            f"**{met} of {len(df)} runs meet the target.**\n\n"
-            + df.to_markdown(index=False, floatfmt=".4g") + "\n")
-    (out / "fresh.md").write_text(text)
-    print(text)
-
+            f"**{met} of {len(df)} runs meet the target.**\n\n" + df.to_markdown(index=False, floatfmt=".4g"))
+    write_results("fresh", "Fresh process against warm", body, frame=df, out=out)
 
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--child":

@@ -22,7 +22,7 @@ import multiprocessing as mp
 
 import pandas as pd
 
-from _bench import REPO, commit
+from _bench import write_results
 
 READINGS = {   # label: settings overrides of iavrl (M-dependent ones as functions of M)
     "no prior": {"prior": False},
@@ -64,9 +64,6 @@ def main():
     with mp.get_context("spawn").Pool(a.jobs) as pool:
         rows = pool.map(case, cases)
     df = pd.DataFrame(rows)
-    out = REPO / "results" / "readings"
-    out.mkdir(parents=True, exist_ok=True)
-    df.to_csv(out / "prior.csv", index=False)
     ok = df[df["status"].isin(["optimal", "feasible"])]
     g = df.groupby(["M", "reading"], sort=False)
     table = pd.DataFrame({
@@ -82,15 +79,12 @@ def main():
                       ("convergence ep.", "convergence vs no prior [%]"),
                       ("return (ok runs)", "return vs no prior [%]")):
         table[name] = [100.0 * (v / base.loc[M, col] - 1.0) for M, v in zip(table["M"], table[col])]
-    text = (f"# Readings of the prior knowledge, IAVRL (benchmarks/bench_prior_readings.py, commit {commit()})\n\n"
-            "Reference case (527 selective points, speed-dependent torque, full friction), IAVRL defaults but "
+    body = ("Reference case (527 selective points, speed-dependent torque, full friction), IAVRL defaults but "
             f"the reading named, seeds 0-{a.seeds - 1}; means over the seeds (return over the runs whose final "
             "exploitation is feasible). Negative % = less than without prior knowledge. The paper (Table 4): "
-            "prior knowledge cuts IAVRL's computation time by 27-38 % and raises its return.\n\n"
-            + table.to_markdown(index=False, floatfmt=".4g") + "\n")
-    (out / "prior.md").write_text(text)
-    print(text)
-
+            "prior knowledge cuts IAVRL's computation time by 27-38 % and raises its return.\n\n<!-- table -->\n"
+            + table.to_markdown(index=False, floatfmt=".4g") + "\n<!-- end table -->")
+    write_results("readings", "Readings of the prior knowledge, IAVRL", body, frame=df, name_as="prior")
 
 if __name__ == "__main__":
     main()

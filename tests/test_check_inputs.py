@@ -2,7 +2,6 @@
 the file and the field or row, exit 2, no traceback, before the IK where the input alone tells;
 and the header of the trajectory files: check's defaults, refused contradictions, the tolerance."""
 
-import time
 
 import numpy as np
 import pandas as pd
@@ -137,21 +136,24 @@ def _header_edit(p, old, new):
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_a_hostile_file_is_one_line_and_exit_2(case, run_dir, tmp_path, capsys):
+def test_a_hostile_file_is_one_line_and_exit_2(case, run_dir, tmp_path, capsys, monkeypatch):
     build, expected = CASES[case]
     argv = build(run_dir, tmp_path)
     r0 = first_row(run_dir)
     expected = expected.format(row0=r0, row3=r0 + 3, row7=r0 + 7)
-    t0 = time.perf_counter()
+    if "150,001" in case:   # refused before any IK (it once took 19 s to check, then exit 1)
+        from totp_bench.model.path import CartesianPath, SplinePath
+
+        def no_ik(*a, **k):
+            raise AssertionError("the path's IK ran before the row count was checked")
+        for cls in (CartesianPath, SplinePath):
+            monkeypatch.setattr(cls, "evaluate", no_ik)
     assert main(["check", *argv]) == 2, case
-    elapsed = time.perf_counter() - t0
     captured = capsys.readouterr()
     err = captured.err
     assert err.startswith(f"totp-bench: error: {argv[0]}: ") and err.count("\n") == 1, err
     assert expected in err and "Traceback" not in err, err
     assert captured.out == ""
-    if "150,001" in case:
-        assert elapsed < 5.0, elapsed     # refused before the IK (it took 19 s to check, then exit 1)
 
 
 # --- the header: what check takes from it -------------------------------------------------------

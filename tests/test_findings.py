@@ -24,10 +24,10 @@ def _row(tag, solver, M=None, seed=0, prior=None, **values):
     return row
 
 
-def _frame(iavrl_prior_time=2.0, iql_prior_fails_at=2000, iavrl_between_pct=60.0):
+def _frame(iavrl_prior_time=2.0, iql_prior_fails_at=2000, iavrl_between_pct=60.0, iavrl_prior_return=1001.0):
     rows = [_row("table1", "ni-like", computation_time=0.01, **{"return": 1000.0})]
     for i, M in enumerate(GRIDS):
-        rows.append(_row("table1", "nigm", M, **{"return": 995.0}))
+        rows.append(_row("table1", "nigm", M, computation_time=0.02, **{"return": 995.0}))
         for seed in range(2):
             # IAVRL: converges sooner but returns less than IQL, and IQL's return falls with M
             rows.append(_row("table1", "iavrl", M, seed, False, converged=True, convergence_episode=1000,
@@ -39,7 +39,7 @@ def _frame(iavrl_prior_time=2.0, iql_prior_fails_at=2000, iavrl_between_pct=60.0
         for seed in range(2):
             rows.append(_row("table3", "iavrl", M, seed, True, converged=True, convergence_episode=3000,
                              computation_time=iavrl_prior_time, max_violation_pct=iavrl_between_pct,
-                             **{"return": 1001.0}))
+                             **{"return": iavrl_prior_return}))
             rows.append(_row("table3", "iavrl", M, seed, False, converged=True, convergence_episode=2000,
                              computation_time=1.0, **{"return": 1000.0}))
             failed = M == iql_prior_fails_at
@@ -65,7 +65,7 @@ def test_each_rule_gives_the_verdict_its_runs_imply():
     v, f = _verdicts(_frame())
     assert len(f) == 13 and set(f.verdict) <= {"held", "refuted", "partly", "not comparable"}
     assert _one(v, "IAVRL converges") == "held"
-    assert _one(v, "IQL does not converge") == "refuted"
+    assert _one(v, "IQL does not converge") == "partly"   # agrees only where the paper's converges (500, prior)
     assert _one(v, "IAVRL performs better") == "partly"          # sooner, but a lower return
     assert _one(v, "The learners come closer") == "partly"       # IAVRL rises, IQL falls
     assert _one(v, "The learners take more") == "held"
@@ -75,12 +75,14 @@ def test_each_rule_gives_the_verdict_its_runs_imply():
     iql_cut = f[f.claim.str.startswith("Prior knowledge cuts IQL")].iloc[0]
     assert "2000 prior: 2/2 failed" in iql_cut.ours and "no ok run on one side at M = 2000" in iql_cut["how decided"]
     assert _one(v, "The torques") == "partly"                    # 0 at the points, 60 % between
+    assert _one(v, "Prior knowledge does not raise IAVRL") == "refuted"   # 1001 with it, 1000 without
 
 
 def test_the_verdicts_turn_with_the_runs():
-    v, _ = _verdicts(_frame(iavrl_prior_time=0.5, iavrl_between_pct=0.1))
+    v, _ = _verdicts(_frame(iavrl_prior_time=0.5, iavrl_between_pct=0.1, iavrl_prior_return=999.0))
     assert _one(v, "Prior knowledge cuts IAVRL") == "held"
     assert _one(v, "The torques") == "held"
+    assert _one(v, "Prior knowledge does not raise IAVRL") == "held"
 
 
 def test_the_report_carries_the_findings_and_a_non_paper_run_has_none():

@@ -38,7 +38,7 @@ def no_hang():
     def expired(*_):
         raise TimeoutError("the case blocked for 60 s")
     old = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(60)
+    signal.alarm(180)   # beyond every wait of these tests (120 s at most), so a hang fails, not a slow run
     yield
     signal.alarm(0)
     signal.signal(signal.SIGALRM, old)
@@ -280,6 +280,7 @@ def _wait_for_rows(proc, csv, rows, seconds=60):
         time.sleep(0.02)
 
 
+@pytest.mark.xdist_group("other_sweeps")   # one xdist worker starts the fixture's two sweeps, not both
 def test_two_sweeps_writing_one_folder_lose_no_row(other_sweeps):
     """One sweep in a second process, one in this one, started once the other has written its first
     row, so that their writes interleave: every row of both is in results.csv."""
@@ -294,6 +295,7 @@ def test_two_sweeps_writing_one_folder_lose_no_row(other_sweeps):
 
 
 # --- SIGINT to a --jobs sweep; a lost Dask scheduler ------------------------------------------------
+@pytest.mark.xdist_group("other_sweeps")
 def test_sigint_stops_a_local_pool_sweep_at_once(other_sweeps):
     """SIGINT to the sweep's process alone (not its group) while iql computes: its children are
     killed, it exits 130 at once with one line, and results.csv keeps the finished ni-like row."""

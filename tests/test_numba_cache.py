@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import totp_bench
+from totp_bench.solvers import REGISTRY
 from numba_probe import run_paths
 
 PROBE = Path(__file__).with_name("numba_probe.py")
@@ -25,13 +26,23 @@ def cache_files() -> list:
     return [f for pattern in ("*.nbi", "*.nbc") for f in root.rglob(pattern)]
 
 
-def test_a_fresh_process_compiles_nothing():
-    paths = run_paths()
-    assert len(paths) == 28, paths   # 12 solvers and 2 extra paths, under each scheme
-    assert cache_files(), "numba wrote no cache file for the package"
+def probe() -> dict:
     out = subprocess.run([sys.executable, str(PROBE)], capture_output=True, text=True, timeout=600,
                          cwd=PROBE.parent)
     assert out.returncode == 0, out.stderr[-3000:]
-    report = json.loads(out.stdout)
-    assert report["paths"] == paths
-    assert report["compiled"] == [], f"compiled again in a fresh process: {report['compiled']}"
+    return json.loads(out.stdout)
+
+
+def test_a_fresh_process_compiles_nothing():
+    paths = run_paths()
+    assert len(paths) == 2 * (len(REGISTRY) + 2), paths   # every solver and 2 extra paths, under each scheme
+    assert cache_files(), "numba wrote no cache file for the package"
+    # numba saves a cache index without a lock: on a cold cache the suite's other worker, compiling
+    # the same kernel at the same moment, can drop this process's entry once. A kernel whose cache
+    # does not work compiles in every fresh process: it fails two probes in a row.
+    first = probe()
+    assert first["paths"] == paths
+    if first["compiled"]:
+        again = probe()
+        both = sorted(set(first["compiled"]) & set(again["compiled"]))
+        assert both == [], f"compiled again in two fresh processes in a row: {both}"

@@ -40,11 +40,26 @@ def _reproduce():
     return path, pd.read_csv(path), ", ".join(commits)
 
 
+def _wall(meta) -> str:
+    """The calls of sweep.json as 'R runs in M min S s (argv)'."""
+    import datetime as dt
+    out = []
+    for c in meta.get("calls", []):
+        if "end_utc" not in c:
+            continue
+        secs = (dt.datetime.fromisoformat(c["end_utc"].replace("Z", "+00:00"))
+                - dt.datetime.fromisoformat(c["start_utc"].replace("Z", "+00:00"))).total_seconds()
+        out.append(f"{c.get('ran', '?')} runs in {int(secs // 60)} min {int(secs % 60)} s "
+                   f"(`totp-bench {' '.join(map(str, c.get('argv', [])))}`)")
+    return "; ".join(out)
+
+
 def findings_block() -> str:
     from totp_bench.reports.findings import findings
     path, frame, commit = _reproduce()
+    meta = json.loads((ROOT / "results" / "reproduce" / "sweep.json").read_text())
     tab = findings(frame)
-    return _md(tab) + _source(path, commit, "; the rule of each verdict: reports/findings.py")
+    return _md(tab) + _source(path, commit, f"; {_wall(meta)}; the rule of each verdict: reports/findings.py")
 
 
 def headline_block() -> str:
@@ -111,10 +126,15 @@ def torque_modes_block() -> str:
     return _md(pd.DataFrame(rows), ".6g") + _source(path, commits, "; part E")
 
 
+def _commits(df: pd.DataFrame) -> str:
+    """The commits named in a benchmark CSV's commit column (benchmarks/_bench.write_results)."""
+    return ", ".join(sorted(set(df.pop("commit").astype(str)))) if "commit" in df else "unknown"
+
+
 def fresh_block() -> str:
     path = ROOT / "results" / "fresh" / "fresh.csv"
     df = pd.read_csv(path)
-    commit = (ROOT / "results" / "fresh" / "fresh.md").read_text().split("commit ", 1)[1].split(")", 1)[0]
+    commit = _commits(df)
     return _md(df, ".4g") + _source(path, commit)
 
 
@@ -128,7 +148,36 @@ def suite_block() -> str:
     return text + _source(path, s["commit"])
 
 
-BLOCKS = {"findings": findings_block, "headline": headline_block, "certify": certify_block,
+def prior_readings_block() -> str:
+    """The readings of the prior knowledge (benchmarks/bench_prior_readings.py): the table, then per
+    claim of the paper about the prior the reading that comes closest to it."""
+    md = ROOT / "results" / "readings" / "prior.md"
+    path = ROOT / "results" / "readings" / "prior.csv"
+    table = md.read_text().split("<!-- table -->", 1)[1].split("<!-- end table -->", 1)[0].strip()
+    df = pd.read_csv(path)
+    commit = _commits(df)
+    ok = df[df.status.isin(["optimal", "feasible"])]
+    g = df.groupby(["M", "reading"])
+    mean = pd.DataFrame({"time": g.computation_time.mean(), "conv": g.convergence_episode.mean(),
+                         "ret": ok.groupby(["M", "reading"])["return"].mean()}).reset_index()
+    lines = []
+    for what, col, sign in (("computation time (paper: 27-38 % less)", "time", -1),
+                            ("convergence episode (paper: sooner)", "conv", -1),
+                            ("return (paper, Table 4: -2.0 to -0.5 %)", "ret", 1)):
+        parts = []
+        for M, grp in mean.groupby("M"):
+            base = grp[grp.reading == "no prior"][col].iloc[0]
+            cand = grp[grp.reading != "no prior"].copy()
+            cand["gain"] = sign * 100 * (cand[col] / base - 1)
+            best = cand.sort_values("gain", ascending=False).iloc[0]
+            parts.append(f"M = {M}: {best.reading}, {best.gain:+.1f} % ({'better' if best.gain > 0 else 'worse'} "
+                         "than without the prior)")
+        lines.append(f"- {what}: the best reading at " + "; ".join(parts))
+    return (table + "\n\nThe reading closest to each claim about the prior (its change against no prior, "
+            "signed so that + is the paper's direction):\n\n" + "\n".join(lines) + _source(path, commit))
+
+
+BLOCKS = {"prior-readings": prior_readings_block, "findings": findings_block, "headline": headline_block, "certify": certify_block,
           "torque-modes": torque_modes_block, "fresh": fresh_block, "suite": suite_block}
 
 
@@ -137,7 +186,11 @@ def render(text: str) -> str:
         name = m.group("name")
         if name not in BLOCKS:
             raise SystemExit(f"unknown generated block {name!r}; known: {', '.join(BLOCKS)}")
-        return m.group(1) + BLOCKS[name]().rstrip("\n") + "\n" + m.group(4)
+        try:
+            body = BLOCKS[name]()
+        except FileNotFoundError as exc:   # a results file not (yet) committed: the block is stale
+            body = f"(not generated: {Path(exc.filename).relative_to(ROOT) if exc.filename else exc} is missing)"
+        return m.group(1) + body.rstrip("\n") + "\n" + m.group(4)
     return MARK.sub(one, text)
 
 

@@ -34,12 +34,24 @@ def versions() -> dict:
     return out
 
 
+def _is_this_project(top: Path) -> bool:
+    """Whether the git work tree at `top` is totp-bench's own (its pyproject names it)."""
+    try:
+        return 'name = "totp-bench"' in (top / "pyproject.toml").read_text(encoding="utf-8")
+    except OSError:
+        return False
+
+
 @functools.cache
 def commit() -> str:
     """The short git commit of the package's code, "+dirty" when its source differs from it; "" when
     the package is not in a git checkout (an installed wheel)."""
     src = Path(__file__).resolve().parent
     try:
+        top = subprocess.run(["git", "-C", str(src), "rev-parse", "--show-toplevel"], capture_output=True, text=True,
+                             timeout=10)
+        if top.returncode != 0 or not _is_this_project(Path(top.stdout.strip())):
+            return ""   # not a checkout, or the package installed inside another project's repository
         head = subprocess.run(["git", "-C", str(src), "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                               timeout=10)
         if head.returncode != 0:

@@ -86,8 +86,7 @@ class CheckReport:
     @property
     def max_any_pct(self) -> float:
         """Largest torque or speed violation anywhere, in percent (what certification bounds)."""
-        return float(max(self.max_violation_pct, self.grid_speed_pct.max(initial=0.0),
-                         self.between_speed_pct.max(initial=0.0)))
+        return float(max(self.max_violation_pct, self.max_speed_pct))
 
     @property
     def max_speed_pct(self) -> float:
@@ -113,8 +112,8 @@ class CheckReport:
         at = "sample" if self.scheme == "samples" else "segment"
         worst = (f" (worst: joint {w['joint']} {w['what']}, t = {w['t']:.3f} s, {at} {w['segment']})"
                  if w.get("pct", 0.0) > 0 else "")
-        figures = (f"limits at {hz}: torque {self.max_violation_pct:.3g} % over, "
-                   f"speed {self.max_speed_pct:.3g} % over{worst}")
+        figures = (f"limits at {hz}: torque {_pct(self.max_violation_pct, tol)} % over, "
+                   f"speed {_pct(self.max_speed_pct, tol)} % over{worst}")
         if self.executable(tol):
             return f"{figures}; executable: yes (tolerance {tol:g} %)"
         hint = "" if tol_pct is not None else f"; use --certify {EXECUTABLE_TOL_PCT:g}"
@@ -147,6 +146,17 @@ def sample_times(s, sd, rate=1000.0):
     tau_all = np.concatenate([np.zeros(len(dt)), tau[inner], [dt[-1]]])
     grid = np.concatenate([np.ones(len(dt), bool), np.zeros(int(inner.sum()) + 1, bool)])
     return k_all, tau_all, grid, t_grid
+
+
+def _pct(value: float, tol: float) -> str:
+    """A violation in percent to 3 significant digits, more where 3 would print it equal to the
+    tolerance it is held to (0.50004 against 0.5 is over: "0.50004", not "0.5")."""
+    text = f"{value:.3g}"
+    digits = 3
+    while value != tol and float(text) == tol and digits < 12:
+        digits += 1
+        text = f"{value:.{digits}g}"
+    return text
 
 
 def state_at(s, sd, k, tau):

@@ -28,8 +28,8 @@ from .checker import CheckReport, check_solution
 from .metrics import metrics
 
 WARM_UP_POINTS = 12
-WARMED = Cache("warmed-up solvers", "the seconds of each solver's warm-up solve (its load_time)",
-               "the process: a solver is warmed up once; clear_all() makes the next run warm it again", 1000)
+WARMED = Cache("warmed-up solvers", "the seconds of each warm-up (its load_time), per solver, settings, scheme and limits",
+               "the process: each is warmed up once (warm_up_key); clear_all() makes the next run warm it again", 1000)
 UNCERTIFIED = "uncertified"   # status of a run whose certification failed (the profile holds at grid points)
 
 SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "grid_m", "seed", "status",
@@ -71,8 +71,16 @@ def warm_up(solver, problem, loading=None) -> float:
             except Exception:  # noqa: BLE001 - a warm-up only
                 pass
         return time.perf_counter() - t0
-    seconds, warm = WARMED.get(solver.name, solve_head)
+    seconds, warm = WARMED.get(warm_up_key(solver, problem), solve_head)
     return 0.0 if warm else seconds
+
+
+def warm_up_key(solver, problem) -> tuple:
+    """What decides which compiled code a timed solve reaches: the solver, its settings but the
+    seed, the scheme and the limits (another scheme, torque mode or a prior setting takes other
+    kernels, or the same ones with other types): one warm-up for each."""
+    st = {k: v for k, v in dataclasses.asdict(solver.settings).items() if k != "seed"}
+    return solver.name, problem.scheme, problem.torque, problem.friction, tuple(sorted(st.items()))
 
 
 def solve_safely(solver, problem, warm=None) -> Solution:

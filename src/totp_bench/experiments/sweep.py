@@ -1,6 +1,7 @@
 """Run a list of jobs through an executor into a ResultStore, with a progress bar."""
 
 import datetime as _dt
+import errno
 import threading
 import time
 
@@ -23,7 +24,7 @@ class Ticker:
 
     def __init__(self, bar, todo):
         self.bar, self.last = bar, time.monotonic()
-        self.label = f"{todo[0].solver} running" if todo else ""
+        self.label = "running"
         self._stop = threading.Event()
         self._thread = None
         if not bar.disable:
@@ -78,16 +79,20 @@ def run_sweep(jobs, outdir, executor, timeout=None, rerun=False, quiet=False, me
     except KeyboardInterrupt:
         raise KeyboardInterrupt(f"{finished} of {len(todo)} run(s) finished, kept in {store.csv}; the same "
                                 "command runs the others") from None
-    except OSError as exc:   # a full disk: results.csv stays as it was before this row
+    except OSError as exc:   # a failed write (a full disk): results.csv stays as it was before this row
+        hint = "free space and " if exc.errno in (errno.ENOSPC, errno.EDQUOT) else ""
         raise TotpError(f"{exc.filename or store.outdir}: {' '.join(str(exc.strerror or exc).split())}; "
-                        f"{store.csv} keeps the {finished} run(s) finished before it (of {len(todo)}); free space "
-                        "and the same command runs the others") from None
+                        f"{store.csv} keeps the {finished} run(s) finished before it (of {len(todo)}); {hint}"
+                        "the same command runs the others") from None
     finally:
         ticker.stop()
         if hasattr(results, "close"):   # a generator: its runs stopped now (a failed write), not when collected
             results.close()
         bar.close()
         executor.close()
-        store.end_call(call, end_utc=utc_now(), ran=finished)
+        try:
+            store.end_call(call, end_utc=utc_now(), ran=finished)
+        except OSError:   # sweep.json cannot be written (a full disk): the error above says what was kept
+            pass
     store.reload()    # the rows other sweeps writing the same folder added since this one's last
     return store

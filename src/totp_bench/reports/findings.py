@@ -11,9 +11,10 @@ text (docs/rl-readings.md); docs/rl-readings.md also gives, per claim, the readi
 import numpy as np
 import pandas as pd
 
+from ..evaluation.checker import EXECUTABLE_TOL_PCT
 from ..experiments.paper import GRIDS, published
 from ..problem.scenario import PAPER_POINTS
-from .tables import prepare
+from .tables import EPISODE_COLS, prepare
 
 LEARNERS = ("iql", "iavrl")
 COLUMNS = ["claim", "paper", "ours", "verdict", "how decided"]
@@ -31,6 +32,10 @@ def _cells(df, tag, solver, prior=None):
 
 
 def _mean_ok(rows, col):
+    """The cell's mean of `col`: episodes over every run that has one (paper_report's rule),
+    everything else over its ok runs."""
+    if col in EPISODE_COLS:
+        return float(rows[col].mean()) if rows[col].notna().any() else float("nan")
     ok = rows[rows.ok]
     return float(ok[col].mean()) if len(ok) else float("nan")
 
@@ -48,13 +53,20 @@ def _span(values, fmt="{:.1f}"):
 
 
 def _paper(pub, table, solver, prior=None):
-    """{M: the paper's row} for one solver of a published table."""
+    """{M: the paper's row} for one solver of a published table and one prior (Table 3 has a
+    row with and one without prior knowledge per grid: give `prior` there)."""
     out = {}
     for block in pub[table]:
         for r in block["rows"]:
-            if r["solver"] == solver and (prior is None or r.get("prior") == prior):
+            if r["solver"] == solver and r.get("prior", False) == bool(prior):
                 out[block["levels"]] = r
     return out
+
+
+def _paper_cells(pub, solver):
+    """[(table, M, prior, the paper's row)] of every cell of Tables 1 and 3 for one learner."""
+    return [(tag, M, prior, r) for tag, priors in (("table1", (False,)), ("table3", (True, False)))
+            for prior in priors for M, r in _paper(pub, tag, solver, prior).items()]
 
 
 def _failed_note(cells):
@@ -72,21 +84,26 @@ def _pct_of_nilike(df, pub, tag, solver):
 
 
 def _claim_convergence(df, pub):
+    """Per paper cell: does ours converge as the paper's does (a cell converges when most of its
+    runs do)? held: every cell agrees; refuted: none; partly: some."""
     lines = []
-    for solver, paper_says in (("iavrl", True), ("iql", False)):
-        counts = [_conv(g) for tag in ("table1", "table3") for g in _cells(df, tag, solver).values()]
-        done, runs = sum(c for c, _ in counts), sum(n for _, n in counts)
-        paper_cells = [r.get("converged") for t in ("table1", "table3") for r in _paper(pub, t, solver).values()]
-        p_yes = sum(1 for c in paper_cells if c)
-        if paper_says:
-            verdict = "held" if done == runs else ("partly" if done else "refuted")
-            claim = "IAVRL converges within 500,000 episodes (Tables 1, 3)"
-        else:
-            verdict = "refuted" if done > runs / 2 else ("partly" if done else "held")
-            claim = "IQL does not converge within 500,000 episodes (Tables 1, 3; Table 3 with prior: yes)"
-        lines.append((claim, f"{p_yes} of {len(paper_cells)} cells converge", f"{done} of {runs} runs converge",
-                      verdict, "our IQL stops when its exploitation return is unchanged for 1000 exploitations"
-                      if solver == "iql" else ""))
+    for solver in ("iavrl", "iql"):
+        cells = _paper_cells(pub, solver)
+        agree, done, runs = 0, 0, 0
+        for tag, M, prior, r in cells:
+            g = _cells(df, tag, solver, prior if tag == "table3" else None).get(M)
+            c, n = _conv(g) if g is not None else (0, 0)
+            done, runs = done + c, runs + n
+            agree += n > 0 and (c > n / 2) == bool(r.get("converged"))
+        p_yes = sum(1 for *_, r in cells if r.get("converged"))
+        verdict = "held" if agree == len(cells) else ("refuted" if agree == 0 else "partly")
+        claim = ("IAVRL converges within 500,000 episodes (Tables 1, 3)" if solver == "iavrl" else
+                 "IQL does not converge within 500,000 episodes, but for Table 3 at 527 x 500 with prior (Tables 1, 3)")
+        how = f"ours agrees with the paper's converged / not in {agree} of {len(cells)} cells"
+        if solver == "iql":
+            how += "; our IQL stops when its exploitation return is unchanged for 1000 exploitations"
+        lines.append((claim, f"{p_yes} of {len(cells)} cells converge", f"{done} of {runs} runs converge",
+                      verdict, how))
     return lines
 
 
@@ -95,7 +112,8 @@ def _claim_iavrl_better(df, pub):
     conv = {s: {M: _mean_ok(g, "convergence_episode") for M, g in _cells(df, "table1", s).items()} for s in LEARNERS}
     grids = sorted(ret["iavrl"][0])
     ret_better = all(ret["iavrl"][0][M] > ret["iql"][0][M] for M in grids)
-    conv_better = all(conv["iavrl"][M] < conv["iql"][M] for M in grids if np.isfinite(conv["iql"][M]))
+    # sooner: IAVRL converged in the cell and IQL later or never
+    conv_better = all(np.isfinite(conv["iavrl"][M]) and not conv["iavrl"][M] >= conv["iql"][M] for M in grids)
     verdict = "held" if ret_better and conv_better else ("partly" if ret_better or conv_better else "refuted")
     ours = (f"return % of NI-like: IAVRL {_span(ret['iavrl'][0].values())}, IQL {_span(ret['iql'][0].values())}; "
             f"convergence episode: IAVRL {_span(conv['iavrl'].values(), '{:,.0f}')}, "
@@ -122,23 +140,29 @@ def _claim_grid_and_level(df, pub):
                   verdict, ""))
     vals = {s: _pct_of_nilike(df, pub, "table1", s) for s in LEARNERS}
     all_ours = [v for s in LEARNERS for v in vals[s][0].values()]
-    inside = all(93.0 <= v <= 100.0 for v in all_ours)
+    n_in = sum(93.0 <= v <= 100.0 for v in all_ours)
     lines.append(("The learners' returns reach 93-98 % of NI-like's (Table 2; 7: IQL 96.9 %, IAVRL 98.2 % at 2000)",
                   "; ".join(f"{s.upper()} {_span(vals[s][1].values())} %" for s in LEARNERS),
                   "; ".join(f"{s.upper()} {_span(vals[s][0].values())} %" for s in LEARNERS),
-                  "held" if inside else "partly", "within 93-100 %: " + ("every cell" if inside else "not every cell")))
+                  "held" if n_in == len(all_ours) else ("refuted" if n_in == 0 else "partly"),
+                  f"within 93-100 % in {n_in} of {len(all_ours)} cells"))
     return lines
 
 
 def _claim_slower(df, pub):
-    ni = float(_cells(df, "table1", "ni-like")[0].computation_time.mean())
-    t = {s: [float(g.computation_time.mean()) for g in _cells(df, "table1", s).values()] for s in LEARNERS}
-    slower = all(v > ni for s in LEARNERS for v in t[s])
-    pni = pub["table1"][0]["rows"][0]["computation_time"]
+    """Per grid of Table 1: each learner's computation time (ok runs) above NI-like's and NIGM's."""
+    ni = _mean_ok(_cells(df, "table1", "ni-like")[0], "computation_time")
+    nigm = {M: _mean_ok(g, "computation_time") for M, g in _cells(df, "table1", "nigm").items()}
+    t = {s: {M: _mean_ok(g, "computation_time") for M, g in _cells(df, "table1", s).items()} for s in LEARNERS}
+    checks = [t[s][M] > max(ni, nigm.get(M, np.nan)) for s in LEARNERS for M in t[s]]
+    p = {s: [r["computation_time"] for r in _paper(pub, "table1", s).values()] for s in ("ni-like", "nigm", *LEARNERS)}
+    fmt = "{:.3g}"
     return [("The learners take more computation time than the direct planners NI-like and NIGM (6.2.2)",
-             f"NI-like {pni:g} s; IAVRL 20-73 s; IQL 7300-7343 s",
-             f"NI-like {ni:.3g} s; IAVRL {_span(t['iavrl'], '{:.3g}')} s; IQL {_span(t['iql'], '{:.3g}')} s",
-             "held" if slower else "refuted", "")]
+             "; ".join(f"{s.upper() if s in LEARNERS else s} {_span(p[s], fmt)} s" for s in p),
+             f"ni-like {ni:.3g} s; nigm {_span(nigm.values(), fmt)} s; "
+             + "; ".join(f"{s.upper()} {_span(t[s].values(), fmt)} s" for s in LEARNERS),
+             "held" if all(checks) else ("refuted" if not any(checks) else "partly"),
+             f"slower than both in {sum(checks)} of {len(checks)} learner cells (ok runs)")]
 
 
 def _claim_prior(df, pub):
@@ -146,7 +170,7 @@ def _claim_prior(df, pub):
     for s in LEARNERS:
         yes, no = _cells(df, "table3", s, True), _cells(df, "table3", s, False)
         pyes, pno = _paper(pub, "table3", s, True), _paper(pub, "table3", s, False)
-        grids = sorted(yes)
+        grids = sorted(set(yes) & set(no) & set(pyes) & set(pno))
         # computation time: over the ok runs of both sides; a cell with no ok run on a side cannot decide
         cut, cut_p, undecided = {}, {}, []
         for M in grids:
@@ -182,7 +206,7 @@ def _claim_prior(df, pub):
         up = sum(v > 0 for v in gain.values())
         verdict = ("not comparable" if not gain else
                    ("held" if up == len(gain) else "refuted" if not up else "partly") if claim_up else
-                   ("held" if up < len(gain) else "refuted"))
+                   ("held" if not up else "refuted" if up == len(gain) else "partly"))
         lines.append((f"Prior knowledge {'raises' if claim_up else 'does not raise'} {s.upper()}'s return (Table 4)",
                       f"{_span(gain_p.values(), '{:+.2f}')} %", f"{_span(gain.values(), '{:+.2f}')} %{note}",
                       verdict, f"higher in {up} of {len(gain)} comparable grids"))
@@ -190,16 +214,20 @@ def _claim_prior(df, pub):
 
 
 def _claim_torques(df):
-    rows = df[(df.tag == "table3") & (df.solver == "iavrl") & df.ok & (df.grid_m == 2000)]
-    rows = rows[rows.variant.str.contains("prior=true", regex=False)]
+    g = _cells(df, "table3", "iavrl", True).get(2000)
+    rows = g[g.ok] if g is not None else df.iloc[:0]
     at = float(rows.max_grid_violation_pct.max()) if len(rows) else float("nan")
     anywhere = float(rows.max_violation_pct.max()) if len(rows) else float("nan")
-    verdict = "not comparable" if not len(rows) else ("held" if anywhere <= 0.5 else "partly" if at <= 1e-6
-                                                       else "refuted")
+    tol = EXECUTABLE_TOL_PCT
+    points_ok, between_ok = at <= 1e-6, anywhere <= tol
+    verdict = ("not comparable" if not len(rows) else "held" if points_ok and between_ok
+               else "partly" if points_ok else "refuted")
+    how = (f"at the grid points (the paper's check): {'within' if points_ok else 'over'}; anywhere at 1 kHz, "
+           f"where the drive runs: {'within' if between_ok else 'over'} {tol:g} %")
     return [("The torques of IAVRL's trajectory (prior, 527 x 2000) stay within the speed-dependent limits (Fig. 14)",
              "within the limits (the torques at the grid points)",
              f"worst over the runs: {at:.3g} % over at the grid points, {anywhere:.3g} % over anywhere at 1 kHz",
-             verdict, "held at the grid points, the paper's check; not between them, where the drive runs")]
+             verdict, how)]
 
 
 def findings(frame) -> pd.DataFrame:

@@ -16,10 +16,9 @@ from ..problem.scenario import PAPER_POINTS
 from .findings import findings
 from .markdown import header, table
 from .report import limitations
-from .tables import prepare, scenario_tables
+from .tables import EPISODE_COLS, prepare, scenario_tables
 
 COLS = ["first_success_episode", "convergence_episode", "computation_time", "return", "execution_time"]
-EPISODE_COLS = ("first_success_episode", "convergence_episode")   # means over every run that has one
 LEARNERS = ("iql", "iavrl")
 NA = "-"    # no figure on one side: the paper's grid was not run, or the paper gives none
 # Table 1/3 columns: (key, label, with an ours/paper ratio column)

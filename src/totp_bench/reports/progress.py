@@ -1,6 +1,7 @@
 """The progress lines of `totp-bench run`: while a grid learner runs (the callback the solver
 calls after each chunk of episodes: solvers/_learn.GridLearner.progress), and while a solver's
-warm-up loads its compiled code (loading_line, for run, compare and reproduce)."""
+warm-up loads its compiled code (loading_line; a sweep's bar says the same through
+experiments/sweep.Ticker)."""
 
 import threading
 import time

@@ -24,7 +24,9 @@ LIMITATIONS = """- Every solver of a table solves the same discrete model, its s
   above the optimum where the greedy condition fails (reference, 527 points: 2e-7; PUMA 560,
   60 points, tight corners: 4.8 %).
 - Computation times are wall-clock on the machine in the header, one process per run; the paper's
-  were MATLAB R2018b on an i7 at 3.4 GHz.
+  were MATLAB R2018b on an i7 at 3.4 GHz. "time min/median/max" are over a variant's ok runs,
+  "time median, failed runs" over its failed ones; episodes are means over every run that has
+  one, returns and execution times over the ok runs.
 """
 
 

@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pandas as pd
 
+EPISODE_COLS = ("first_success_episode", "convergence_episode")   # means over every run that has one
 SCENARIO_KEYS = ["robot", "path", "torque", "friction", "discretisation", "points", "scheme"]
 
 
@@ -60,7 +61,7 @@ def _conv(series):
 def _reasons(reasons: pd.Series) -> str:
     """The distinct reasons of a variant's failed runs, each whole (never cut), the most frequent
     first, with its count where several runs share it."""
-    counts = reasons.astype(str).str.replace("|", "/", regex=False).value_counts()
+    counts = reasons.astype(str).value_counts()
     return " / ".join(f"{r} ({n} runs)" if n > 1 else r for r, n in counts.items() if r)
 
 
@@ -68,7 +69,8 @@ def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
     rows = []
     for label, g in df.groupby("variant", sort=False):
         ok = g[g.ok]
-        ct = g.computation_time.dropna()
+        ct = ok.computation_time.dropna()            # the ok runs' times; the failed ones' apart
+        ct_failed = g[~g.ok].computation_time.dropna()
         T = ok.execution_time.mean() if len(ok) else np.nan
         G = ok["return"].mean() if len(ok) else np.nan
         statuses = g.status.value_counts()
@@ -81,6 +83,7 @@ def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
             "time min [s]": ct.min() if len(ct) else np.nan,
             "time median [s]": ct.median() if len(ct) else np.nan,
             "time max [s]": ct.max() if len(ct) else np.nan,
+            "time median, failed runs [s]": ct_failed.median() if len(ct_failed) else np.nan,
             "first success": g.first_success_episode.mean(),   # over every run that has one (paper_report too)
             "converged": _conv(g.converged) if "converged" in g else "",
             "convergence episode": g.convergence_episode.mean(),

@@ -255,6 +255,8 @@ def _prior_knowledge(problem, delta, M, reading=PriorReading()):
     prior arrays, info)."""
     limits = "constant" if reading.limits == "constant" else problem.torque
     base = problem if problem.torque == limits else problem.variant(torque=limits)
+    if reading.levels == 1:
+        raise ValueError("prior_levels = 1: NIGM needs at least 2 levels (0 = the learner's own grid)")
     if reading.levels in (0, M):
         L, _ = _nigm_levels(base, delta, M, "prior knowledge")
     else:   # NIGM on its own grid, floored onto ours

@@ -154,7 +154,8 @@ def interior_point(y0, dl, rows, w, tol, trace):
     """KKT point of the problem of the module docstring from y0 (y0[0], y0[-1] kept: the ends);
     w scales T to O(1) per step; trace, rows per iteration: mu, KKT error, primal and dual step, 1
     if a step lowered the KKT error (NO_TRACE for none; no default value: numba keys its disk cache
-    on a default array's identity, so a default made the cache miss in every process). Returns (y, lam, iterations, converged)."""
+    on a default array's identity, so a default made the cache miss in every process). Returns
+    (y, lam, iterations, converged)."""
     N = y0.size
     seg = rows[0]
     M = seg.size

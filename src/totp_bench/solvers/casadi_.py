@@ -166,7 +166,8 @@ class Casadi(Solver):
         ipopt_status, y, iters = self.run_ipopt(solver, rows, y0)
         t_solved = time.perf_counter()
         extras = {"ipopt_status": ipopt_status, "ipopt_iterations": iters, "compiled_from_cache": cached,
-                  "ipopt_time": t_solved - t_built, "warm_start": st.warm_start if (warm is not None and warm.ok) else "none",
+                  "ipopt_time": t_solved - t_built,
+                  "warm_start": st.warm_start if (warm is not None and warm.ok) else "none",
                   "warm_start_time": t_warm - t_start, "graph_time": t_built - t_warm}
         if warm is not None:
             extras["warm_start_status"] = warm.status
@@ -193,7 +194,8 @@ class Casadi(Solver):
         ipopt_status, y, iters = self.run_ipopt(solver, rows, y0)
         t_solved = time.perf_counter()
         extras = {"ipopt_status": ipopt_status, "ipopt_iterations": iters, "compiled_from_cache": cached,
-                  "ipopt_time": t_solved - t_built, "warm_start": "given profile (previous refinement round)", "graph_time": t_built - t_start}
+                  "ipopt_time": t_solved - t_built, "warm_start": "given profile (previous refinement round)",
+                  "graph_time": t_built - t_start}
         sol = self.result(problem, rows, ipopt_status, y, None, extras)   # no fallback: None instead
         if not sol.ok:
             return None
