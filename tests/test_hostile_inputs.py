@@ -256,17 +256,19 @@ def _cli(*args, **kw):
                             stderr=subprocess.PIPE, text=True, **kw)
 
 
-@pytest.fixture(scope="module")
-def other_sweeps(tmp_path_factory):
-    """The sweeps of the next two tests, in processes of their own started together (they import
-    and warm up side by side): "writer", a compare writing folder "both"; "sigint", a --jobs 2
-    compare of a minutes-long iql run and a ni-like one into folder "si"."""
-    d = tmp_path_factory.mktemp("sweeps")
-    procs = {"writer": _cli("compare", "--solvers", "nigm", "--levels", "60", "--repeat", "8", *SMALL,
-                            "--out", str(d / "both")),
-             "sigint": _cli("compare", "--solvers", "iql,ni-like", "--levels", "2000", "--set", "max_episodes=50000000",
-                            "--set", "patience=0", "--jobs", "2", *SMALL, "--out", str(d / "si"))}
-    yield d, procs
+@pytest.fixture
+def other_sweeps(tmp_path, request):
+    """The sweep of a test, in a process of its own, started when the test starts (a sweep left
+    running would take a core from the other xdist worker): "writer", a compare writing folder
+    "both"; "sigint", a --jobs 2 compare of a minutes-long iql run and a ni-like one into "si"."""
+    commands = {"writer": ("compare", "--solvers", "nigm", "--levels", "60", "--repeat", "8", *SMALL,
+                           "--out", str(tmp_path / "both")),
+                "sigint": ("compare", "--solvers", "iql,ni-like", "--levels", "2000", "--set",
+                           "max_episodes=50000000", "--set", "patience=0", "--jobs", "2", *SMALL,
+                           "--out", str(tmp_path / "si"))}
+    name = request.node.get_closest_marker("sweep").args[0]
+    procs = {name: _cli(*commands[name])}
+    yield tmp_path, procs
     for proc in procs.values():
         if proc.poll() is None:
             proc.kill()
@@ -280,7 +282,7 @@ def _wait_for_rows(proc, csv, rows, seconds=60):
         time.sleep(0.02)
 
 
-@pytest.mark.xdist_group("other_sweeps")   # one xdist worker starts the fixture's two sweeps, not both
+@pytest.mark.sweep("writer")
 def test_two_sweeps_writing_one_folder_lose_no_row(other_sweeps):
     """One sweep in a second process, one in this one, started once the other has written its first
     row, so that their writes interleave: every row of both is in results.csv."""
@@ -295,7 +297,7 @@ def test_two_sweeps_writing_one_folder_lose_no_row(other_sweeps):
 
 
 # --- SIGINT to a --jobs sweep; a lost Dask scheduler ------------------------------------------------
-@pytest.mark.xdist_group("other_sweeps")
+@pytest.mark.sweep("sigint")
 def test_sigint_stops_a_local_pool_sweep_at_once(other_sweeps):
     """SIGINT to the sweep's process alone (not its group) while iql computes: its children are
     killed, it exits 130 at once with one line, and results.csv keeps the finished ni-like row."""
