@@ -251,9 +251,15 @@ def test_two_stores_of_one_folder_keep_each_others_rows(tmp_path):
     assert len(a.frame) == 3
 
 
+def _default_sigint():
+    """In the child before it runs: SIGINT's default action, as a terminal's program has it (an
+    ignored SIGINT is inherited; something in a test process may have left it ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _cli(*args, **kw):
     return subprocess.Popen([sys.executable, "-m", "totp_bench.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint, **kw)
 
 
 @pytest.fixture
