@@ -6,7 +6,6 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-CODE = ("src", "benchmarks")   # the code a benchmark's figures depend on
 
 
 def _git(*args) -> str:
@@ -23,14 +22,10 @@ def commit() -> str:
 
 
 def code_commit() -> str:
-    """commit(), with "+dirty" when src/ or benchmarks/ differ from it (uncommitted or untracked
-    files): then the figures were not made by the commit named."""
-    head = commit()
-    try:
-        dirty = _git("status", "--porcelain", "--", *CODE)
-    except (OSError, subprocess.SubprocessError):
-        return head
-    return head + ("+dirty" if dirty else "")
+    """commit(), with "+dirty" when the package's code or benchmarks/ differ from it (uncommitted or
+    untracked files): then the figures were not made by the commit named (provenance.commit)."""
+    from totp_bench.provenance import commit as package_commit
+    return package_commit(REPO / "benchmarks") or commit()
 
 
 def source_line(script: str, argv=None, stamp=None) -> str:

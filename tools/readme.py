@@ -44,7 +44,7 @@ def _reproduce():
     meta = json.loads((ROOT / "results" / "reproduce" / "sweep.json").read_text())
     commits = sorted({c.get("commit", "") for c in meta.get("calls", [])} - {""}) or [
         meta.get("provenance", {}).get("commit", "")]
-    return path, pd.read_csv(path), ", ".join(commits)
+    return path, pd.read_csv(path), ", ".join(commits), meta
 
 
 def _wall(meta) -> str:
@@ -63,8 +63,7 @@ def _wall(meta) -> str:
 
 def findings_block() -> str:
     from totp_bench.reports.findings import findings
-    path, frame, commit = _reproduce()
-    meta = json.loads((ROOT / "results" / "reproduce" / "sweep.json").read_text())
+    path, frame, commit, meta = _reproduce()
     tab = findings(frame)
     return _md(tab) + _source(path, commit, f"; {_wall(meta)}; the rule of each verdict: reports/findings.py")
 
@@ -73,7 +72,7 @@ def headline_block() -> str:
     """The reference case of the paper's Table 3 (speed-dependent limits, 527 x 2000) from the
     reproduce run: every solver, means over its seeds."""
     from totp_bench.reports.tables import scenario_tables
-    path, frame, commit = _reproduce()
+    path, frame, commit, _ = _reproduce()
     frame = frame[(frame["tag"] == "table3")]
     for title, tab in scenario_tables(frame):
         if title.endswith("selective 527 x 2000 grid, collocation"):

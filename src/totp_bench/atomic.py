@@ -67,6 +67,13 @@ def _unlink(path):
         pass
 
 
+def _drop_staged(group):
+    """Remove the temporary files of together()'s group still there (those renamed are gone)."""
+    for tmp, _ in group:
+        if tmp is not None:
+            _unlink(tmp)
+
+
 def discard(path):
     """Remove `path` (if there); inside together(), only when the whole set is written."""
     group = _GROUP.get()
@@ -90,16 +97,12 @@ def together(folder):
     try:
         yield
     except OSError as exc:
-        for tmp, _ in group:
-            if tmp is not None:
-                _unlink(tmp)
+        _drop_staged(group)
         name = Path(exc.filename).name if getattr(exc, "filename", None) else "a file"
         raise TotpError(f"{folder}: could not write {name} ({' '.join(str(exc.strerror or exc).split())}); "
                         "nothing was written, the folder is as it was") from None
     except BaseException:
-        for tmp, _ in group:
-            if tmp is not None:
-                _unlink(tmp)
+        _drop_staged(group)
         raise
     finally:
         _GROUP.reset(token)
@@ -113,8 +116,6 @@ def together(folder):
                 done.append(path.name)
     except OSError as exc:   # a rename or removal that fails (rare): say what is new and what is not
         left = [path.name for tmp, path in group if tmp is not None and path.name not in done]
-        for tmp, _ in group:
-            if tmp is not None and os.path.exists(tmp):
-                _unlink(tmp)
+        _drop_staged(group)
         raise TotpError(f"{folder}: written {', '.join(done) or 'nothing'}; not written {', '.join(left)} "
                         f"({' '.join(str(exc.strerror or exc).split())})") from None

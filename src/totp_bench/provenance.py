@@ -43,9 +43,10 @@ def _is_this_project(top: Path) -> bool:
 
 
 @functools.cache
-def commit() -> str:
-    """The short git commit of the package's code, "+dirty" when its source differs from it; "" when
-    the package is not in a git checkout (an installed wheel)."""
+def commit(*also) -> str:
+    """The short git commit of the package's code, "+dirty" when its source (or the paths `also`:
+    the benchmarks, say) differs from it; "" when the package is not in a git checkout of this
+    project (an installed wheel)."""
     src = Path(__file__).resolve().parent
     try:
         top = subprocess.run(["git", "-C", str(src), "rev-parse", "--show-toplevel"], capture_output=True, text=True,
@@ -56,8 +57,8 @@ def commit() -> str:
                               timeout=10)
         if head.returncode != 0:
             return ""
-        dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--", "."], capture_output=True,
-                               text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--", ".", *map(str, also)],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
         return head.stdout.strip() + ("+dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return ""

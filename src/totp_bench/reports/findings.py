@@ -14,7 +14,7 @@ import pandas as pd
 from ..evaluation.checker import EXECUTABLE_TOL_PCT
 from ..experiments.paper import GRIDS, published
 from ..problem.scenario import PAPER_POINTS
-from .tables import EPISODE_COLS, prepare
+from .tables import cell_mean, prepare, with_prior
 
 LEARNERS = ("iql", "iavrl")
 COLUMNS = ["claim", "paper", "ours", "verdict", "how decided"]
@@ -27,17 +27,8 @@ def _cells(df, tag, solver, prior=None):
     if solver != "ni-like":
         sel = sel[sel.grid_m.isin(GRIDS)]
     if prior is not None:
-        sel = sel[sel.variant.str.contains(f"prior={str(prior).lower()}", regex=False)]
+        sel = with_prior(sel, prior)
     return {int(M): g for M, g in sel.groupby("grid_m")} if solver != "ni-like" else {0: sel}
-
-
-def _mean_ok(rows, col):
-    """The cell's mean of `col`: episodes over every run that has one (paper_report's rule),
-    everything else over its ok runs."""
-    if col in EPISODE_COLS:
-        return float(rows[col].mean()) if rows[col].notna().any() else float("nan")
-    ok = rows[rows.ok]
-    return float(ok[col].mean()) if len(ok) else float("nan")
 
 
 def _conv(rows):
@@ -76,8 +67,8 @@ def _failed_note(cells):
 
 def _pct_of_nilike(df, pub, tag, solver):
     ni = _cells(df, tag, "ni-like")[0]
-    ni_ret = _mean_ok(ni, "return")
-    ours = {M: 100 * _mean_ok(g, "return") / ni_ret for M, g in _cells(df, tag, solver).items()}
+    ni_ret = cell_mean(ni, "return")
+    ours = {M: 100 * cell_mean(g, "return") / ni_ret for M, g in _cells(df, tag, solver).items()}
     pni = _paper(pub, "table1", "ni-like")
     paper = {M: 100 * r["return"] / pni[M]["return"] for M, r in _paper(pub, "table1", solver).items()}
     return ours, paper
@@ -109,7 +100,7 @@ def _claim_convergence(df, pub):
 
 def _claim_iavrl_better(df, pub):
     ret = {s: _pct_of_nilike(df, pub, "table1", s) for s in LEARNERS}
-    conv = {s: {M: _mean_ok(g, "convergence_episode") for M, g in _cells(df, "table1", s).items()} for s in LEARNERS}
+    conv = {s: {M: cell_mean(g, "convergence_episode") for M, g in _cells(df, "table1", s).items()} for s in LEARNERS}
     grids = sorted(ret["iavrl"][0])
     ret_better = all(ret["iavrl"][0][M] > ret["iql"][0][M] for M in grids)
     # sooner: IAVRL converged in the cell and IQL later or never
@@ -151,9 +142,9 @@ def _claim_grid_and_level(df, pub):
 
 def _claim_slower(df, pub):
     """Per grid of Table 1: each learner's computation time (ok runs) above NI-like's and NIGM's."""
-    ni = _mean_ok(_cells(df, "table1", "ni-like")[0], "computation_time")
-    nigm = {M: _mean_ok(g, "computation_time") for M, g in _cells(df, "table1", "nigm").items()}
-    t = {s: {M: _mean_ok(g, "computation_time") for M, g in _cells(df, "table1", s).items()} for s in LEARNERS}
+    ni = cell_mean(_cells(df, "table1", "ni-like")[0], "computation_time")
+    nigm = {M: cell_mean(g, "computation_time") for M, g in _cells(df, "table1", "nigm").items()}
+    t = {s: {M: cell_mean(g, "computation_time") for M, g in _cells(df, "table1", s).items()} for s in LEARNERS}
     checks = [t[s][M] > max(ni, nigm.get(M, np.nan)) for s in LEARNERS for M in t[s]]
     p = {s: [r["computation_time"] for r in _paper(pub, "table1", s).values()] for s in ("ni-like", "nigm", *LEARNERS)}
     fmt = "{:.3g}"
@@ -174,7 +165,7 @@ def _claim_prior(df, pub):
         # computation time: over the ok runs of both sides; a cell with no ok run on a side cannot decide
         cut, cut_p, undecided = {}, {}, []
         for M in grids:
-            a, b = _mean_ok(yes[M], "computation_time"), _mean_ok(no[M], "computation_time")
+            a, b = cell_mean(yes[M], "computation_time"), cell_mean(no[M], "computation_time")
             if np.isfinite(a) and np.isfinite(b):
                 cut[M] = 100 * (b - a) / b
             else:
@@ -190,7 +181,7 @@ def _claim_prior(df, pub):
                       f"{paper_span} % less", f"{_span(cut.values())} % less (negative: more){note}", verdict,
                       (f"no ok run on one side at M = {', '.join(map(str, undecided))}; " if undecided else "")
                       + "over ok runs of both sides"))
-        conv = {M: (_mean_ok(yes[M], "convergence_episode"), _mean_ok(no[M], "convergence_episode")) for M in grids}
+        conv = {M: (cell_mean(yes[M], "convergence_episode"), cell_mean(no[M], "convergence_episode")) for M in grids}
         dec = {M: a < b for M, (a, b) in conv.items() if np.isfinite(a) and np.isfinite(b)}
         earlier = sum(dec.values())
         verdict = "not comparable" if not dec else ("held" if earlier == len(dec) else "refuted" if not earlier
@@ -199,7 +190,7 @@ def _claim_prior(df, pub):
                       "converges sooner with the prior", "convergence episode with / without: " + "; ".join(
                           f"{M}: {a:,.0f} / {b:,.0f}" for M, (a, b) in conv.items() if np.isfinite(a) and np.isfinite(b))
                       or "-", verdict, f"sooner in {earlier} of {len(dec)} comparable grids"))
-        gain = {M: 100 * (_mean_ok(yes[M], "return") / _mean_ok(no[M], "return") - 1) for M in grids}
+        gain = {M: 100 * (cell_mean(yes[M], "return") / cell_mean(no[M], "return") - 1) for M in grids}
         gain = {M: v for M, v in gain.items() if np.isfinite(v)}
         gain_p = {M: 100 * (pyes[M]["return"] / pno[M]["return"] - 1) for M in grids}
         claim_up = s == "iql"   # 6.2.2: for IAVRL "the ... execution time did not improve"

@@ -16,7 +16,7 @@ from ..problem.scenario import PAPER_POINTS
 from .findings import findings
 from .markdown import header, table
 from .report import limitations
-from .tables import EPISODE_COLS, prepare, scenario_tables
+from .tables import cell_mean, prepare, scenario_tables, with_prior
 
 COLS = ["first_success_episode", "convergence_episode", "computation_time", "return", "execution_time"]
 LEARNERS = ("iql", "iavrl")
@@ -47,15 +47,9 @@ def _ours(df, solver, M=None, prior=None, points=None):
     if M is not None and solver != "ni-like":
         sel = sel[sel.grid_m == M]
     if prior is not None:
-        sel = sel[sel.variant.str.contains(f"prior={str(prior).lower()}")]
+        sel = with_prior(sel, prior)
     ok = sel[sel.ok]
-    # the one population of each figure, in every table of the report (tables.aggregate too):
-    # episodes over every run that has one (a failed final exploitation still had its first
-    # success), return and execution time over the ok runs, computation time ok and failed apart
-    out = {c: (ok[c].mean() if len(ok) else np.nan) for c in COLS}
-    for c in EPISODE_COLS:
-        out[c] = sel[c].mean() if len(sel) and sel[c].notna().any() else np.nan
-    out["computation_time"] = ok.computation_time.mean() if len(ok) else np.nan
+    out = {c: cell_mean(sel, c) for c in COLS}   # tables.cell_mean: the population rule of every table
     bad = sel[~sel.ok]
     out["computation_time_failed"] = bad.computation_time.mean() if len(bad) else np.nan
     conv = sel.converged.astype(str).str.lower() if "converged" in sel else pd.Series(dtype=str)

@@ -40,6 +40,19 @@ def prepare(frame: pd.DataFrame) -> pd.DataFrame:
     return df
 
 
+def cell_mean(rows: pd.DataFrame, col: str) -> float:
+    """The mean of `col` over a cell's runs, by the one population rule of every table of the
+    reports (aggregate, paper_report, findings): episodes over every run that has one (a failed
+    final exploitation still had its first success), everything else over the ok runs."""
+    pool = rows if col in EPISODE_COLS else rows[rows.ok]
+    return float(pool[col].mean()) if len(pool) and pool[col].notna().any() else float("nan")
+
+
+def with_prior(rows: pd.DataFrame, prior: bool) -> pd.DataFrame:
+    """The runs of a learner variant with (prior=True) or without prior knowledge."""
+    return rows[rows.variant.str.contains(f"prior={str(prior).lower()}", regex=False)]
+
+
 def best_exact_T(df: pd.DataFrame) -> float:
     ok = df[df.ok & df.exact_flag & df.execution_time.notna()]
     return float(ok.execution_time.min()) if len(ok) else float("nan")
@@ -71,8 +84,7 @@ def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
         ok = g[g.ok]
         ct = ok.computation_time.dropna()            # the ok runs' times; the failed ones' apart
         ct_failed = g[~g.ok].computation_time.dropna()
-        T = ok.execution_time.mean() if len(ok) else np.nan
-        G = ok["return"].mean() if len(ok) else np.nan
+        T, G = cell_mean(g, "execution_time"), cell_mean(g, "return")
         statuses = g.status.value_counts()
         rows.append({
             "solver": label,
@@ -84,9 +96,9 @@ def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
             "time median [s]": ct.median() if len(ct) else np.nan,
             "time max [s]": ct.max() if len(ct) else np.nan,
             "time median, failed runs [s]": ct_failed.median() if len(ct_failed) else np.nan,
-            "first success": g.first_success_episode.mean(),   # over every run that has one (paper_report too)
+            "first success": cell_mean(g, "first_success_episode"),
             "converged": _conv(g.converged) if "converged" in g else "",
-            "convergence episode": g.convergence_episode.mean(),
+            "convergence episode": cell_mean(g, "convergence_episode"),
             "max violation %": ok.max_violation_pct.max() if len(ok) else np.nan,
             "at grid pts %": ok.max_grid_violation_pct.max() if len(ok) else np.nan,
             "executable": _conv(g.executable) if "executable" in g else "",
