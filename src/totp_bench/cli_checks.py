@@ -5,7 +5,7 @@ options or the file (the CLI: one line on stderr, exit 2)."""
 
 import math
 
-from .errors import SettingsError, TotpError
+from .errors import TotpError
 
 MIN_RATE, MAX_RATE = 1.0, 1e6   # Hz: --rate of the check (a controller rate; 1 MHz is a 1 us period)
 
@@ -81,17 +81,11 @@ def check_settings_files(names):
     """The settings file of each solver named (on the search path), if any: every key inside its
     [settings] table (a key beside the table would be ignored). The values are checked where the
     settings are made (solvers/settings.py)."""
-    from .solvers.settings import settings_file
-    from .tomlfile import load_toml
+    from .solvers.settings import settings_file, settings_table
     for name in sorted(set(names)):
         path = settings_file(name)
-        if path is None:
-            continue
-        doc = load_toml(path, SettingsError)
-        outside = [k for k in doc if k != "settings"]
-        if "settings" in doc and outside:
-            raise SettingsError(f"{path}: {outside[0]!r} is outside the [settings] table, where it would be "
-                                "ignored; put every setting under [settings]")
+        if path is not None:
+            settings_table(path)
 
 
 def check_compare_size(grid_flags, schemes, torques, frictions, points_list, levels_list, repeat):

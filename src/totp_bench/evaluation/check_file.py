@@ -15,6 +15,7 @@ is refused, naming the row and joint, not checked on a motion it does not descri
 every message is line N of the file."""
 
 import csv
+import io
 import re
 from pathlib import Path
 
@@ -22,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import TotpError
-from ..locations import not_regular
+from ..locations import open_regular
 from ..problem.scenario import MAX_POINTS
 from .checker import MAX_SAMPLES, check_profile, check_samples, snap_junctions
 from .metrics import execution_time, segment_times
@@ -73,12 +74,10 @@ def read_file(path) -> TrajectoryFile:
     """The file read, header and columns checked, its rows counted before they are parsed (at
     most MAX_SAMPLES)."""
     path = Path(path)
-    bad = not_regular(path, "trajectory file")   # a FIFO is refused, never waited on
-    if bad:
-        raise TotpError(bad)
     comments, names, rows, names_line = [], None, 0, 0
-    try:
-        with open(path, encoding="utf-8", newline="") as fh:
+    try:   # opened once (open_regular: a FIFO is refused, never waited on), read twice
+        with open_regular(path, what="trajectory file") as raw, io.TextIOWrapper(raw, encoding="utf-8",
+                                                                                newline="") as fh:
             for number, line in enumerate(fh, start=1):
                 if names is None:
                     if line.startswith("#"):
@@ -89,7 +88,8 @@ def read_file(path) -> TrajectoryFile:
                     rows += 1
                     if rows > MAX_SAMPLES:
                         raise TotpError(f"{path}: more than {MAX_SAMPLES} rows (the most the checker takes)")
-        df = pd.read_csv(path, comment="#")
+            fh.seek(0)
+            df = pd.read_csv(fh, comment="#")
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, csv.Error) as exc:
         raise _open_error(path, exc) from None
     if names is None:

@@ -118,6 +118,22 @@ def settings_file(name: str) -> Path | None:
     return locations.find("solvers", name)
 
 
+def settings_table(path) -> dict:
+    """The settings of a settings file: its [settings] table (or its top level, without one). A key
+    beside the table would be read nowhere: refused, not ignored (make_settings, and the CLI's
+    check of every settings file before a sweep runs: cli_checks.check_settings_files)."""
+    doc = load_toml(path, SettingsError)
+    if "settings" in doc:
+        outside = [k for k in doc if k != "settings"]
+        if outside:
+            raise SettingsError(f"{path}: {outside[0]!r} is outside the [settings] table, where it would be "
+                                "ignored; put every setting under [settings]")
+    doc = doc.get("settings", doc)
+    if not isinstance(doc, dict):
+        raise SettingsError(f"{path}: [settings] must be a table")
+    return doc
+
+
 def make_settings(name: str, overrides: dict | None = None, settings_file_path: Path | None = None):
     """Settings of solver `name`: its dataclass defaults, then its settings file (given, or found
     on the search path), then overrides (strings from --set or typed values)."""
@@ -126,16 +142,7 @@ def make_settings(name: str, overrides: dict | None = None, settings_file_path: 
     values = {}
     path = settings_file_path or settings_file(name)
     if path is not None:
-        doc = load_toml(path, SettingsError)
-        if "settings" in doc:
-            outside = [k for k in doc if k != "settings"]
-            if outside:   # read nowhere: refused, not ignored (the CLI and the Python API alike)
-                raise SettingsError(f"{path}: '{outside[0]}' is outside the [settings] table, where it would be "
-                                    "ignored")
-        doc = doc.get("settings", doc)
-        if not isinstance(doc, dict):
-            raise SettingsError(f"{path}: [settings] must be a table")
-        for key, val in doc.items():
+        for key, val in settings_table(path).items():
             if key not in types:
                 raise SettingsError(f"{path}: unknown setting '{key}' for solver {name} (known: {', '.join(types)})")
             values[key] = _coerce(val, types[key], f"{path}: setting '{key}'")
