@@ -10,8 +10,8 @@ Computation times are counted the same way for every solver and every command (c
 - the timed solve gets the problem without its cached MVC (DiscreteProblem.uncached) and with
   the per-solve caches cleared (a compiled SOCP, a CasADi graph: caches.clear_per_solve), so
   every solver pays for the precomputation it uses, whatever ran before it in the process;
-- a solve's computation time covers the whole `solve` call (covering): work a solver did
-  outside its own timers is added to its solve time."""
+- a solve's computation time covers the whole `solve` call (Solver.solve, the template of every
+  solve: base.covering): work a solver did outside its own timers is added to its solve time."""
 
 import dataclasses
 import time
@@ -94,24 +94,13 @@ def solve_safely(solver, problem, warm=None) -> Solution:
             sol = solver.solve(problem, warm=warm)
         else:
             sol = solver.solve(problem)
-        return covering(sol, time.perf_counter() - t0)
+        return sol
     except TotpError as exc:
         reason = str(exc)
     except Exception as exc:  # a solver bug or a backend error must not end a sweep
         reason = f"{type(exc).__name__}: {exc}"
     return Solution(solver.name, problem.s.copy(), np.full(problem.N, np.nan), "failed", reason=reason,
                     solve_time=time.perf_counter() - t0)
-
-
-def covering(sol: Solution, wall: float) -> Solution:
-    """The solution with its computation time covering the whole `solve` call (wall seconds): what
-    a solver did outside its own timers (a proof, a fallback) is added to its solve_time and
-    reported as extras["untimed_time"], so no work of a solve goes uncounted."""
-    rest = wall - sol.computation_time
-    if rest > 0.0:
-        sol.solve_time += rest
-        sol.extras["untimed_time"] = rest
-    return sol
 
 
 def _blank(v):

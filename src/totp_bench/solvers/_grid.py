@@ -39,8 +39,7 @@ from numba import njit
 
 from ..problem.bounds import accel_bounds_arrays, far_ok
 from ._levels import RANGE_TOL, grid_delta, level_floor
-from .base import Capabilities, failed, unposable
-from .settings import invalid_settings
+from .base import Capabilities, failed
 from .nigm import nigm_kernel   # the prior knowledge of section 5.1 step 3 is NIGM's profile
 
 BYTES_PER_ENTRY = 4    # one float32 per action of a visited state (the tried flag is its bit pattern)
@@ -306,16 +305,10 @@ def build_mdp(problem, M, terminal, reading=PriorReading()):
 
 
 def posed_mdp(solver, problem, terminal, reading=PriorReading()):
-    """How every grid solver's solve starts: its settings check, the checks of the path and of rest
-    (`unposable`: computes the MVC, counted in the build time) and the grid MDP on `levels` levels.
-    Returns (mdp, t0), t0 the start of the build time, or (a failed Solution, None)."""
-    bad = invalid_settings(solver, problem)
-    if bad is not None:
-        return bad, None
+    """How every grid solver's _solve starts (after the template's checks, Solver.solve): the grid
+    MDP on `levels` levels. Returns (mdp, t0), t0 the start of the build time, or (a failed
+    Solution, None)."""
     t0 = time.perf_counter()
-    bad = unposable(solver.name, problem)
-    if bad is not None:
-        return bad, None
     try:
         return build_mdp(problem, int(solver.settings.levels), terminal, reading), t0
     except ValueError as exc:

@@ -279,7 +279,7 @@ class GridLearner(Solver):
         t = TIES.index(st.ties)
         return t, TIES_LOWEST if t == TIES_RANDOM else t
 
-    def solve(self, problem) -> Solution:
+    def _solve(self, problem) -> Solution:
         st = self.settings
         reading = PriorReading(st.terminal_test, st.prior_actions, st.prior_limits, int(st.prior_levels))
         mdp, t0 = posed_mdp(self, problem, "prior" if st.prior else "braking", reading)

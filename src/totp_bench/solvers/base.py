@@ -2,9 +2,12 @@
 
 A solver is one file in this package: a Settings dataclass (defaults = the paper's values where the
 paper gives them; how files and --set override them: settings.py), and a Solver
-subclass registered with @register. A solver file holds its algorithm and nothing else: no
-plotting, no file I/O, no CLI."""
+subclass registered with @register that implements `_solve`. A solver file holds its algorithm
+and nothing else: no plotting, no file I/O, no CLI. Every solve goes through one template,
+Solver.solve: the settings check, the checks of the path and of rest (unposable), the timing,
+then the solver's own `_solve`."""
 
+import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
@@ -12,6 +15,7 @@ import numpy as np
 
 from ..errors import SolverNotFound
 from ..problem.problem import stands_still, violated_at_rest
+from ._ranges import settings_problem
 
 STATUSES = ("optimal", "feasible", "infeasible", "failed", "uncertified")
 # "uncertified": set by certified refinement (evaluation/certify.py), never by a solver: the
@@ -67,6 +71,17 @@ def unposable(solver, problem, rest=True, mvc=None, **kw) -> Solution | None:
     return None
 
 
+def covering(sol: Solution, wall: float) -> Solution:
+    """The solution with its computation time covering the whole `solve` call (wall seconds): what
+    a solver did outside its own timers (a proof, a fallback) is added to its solve_time and
+    reported as extras["untimed_time"], so no work of a solve goes uncounted."""
+    rest = wall - sol.computation_time
+    if rest > 0.0:
+        sol.solve_time += rest
+        sol.extras["untimed_time"] = rest
+    return sol
+
+
 @dataclass
 class Settings:
     """Base of every solver's settings; `seed` is used by stochastic solvers only."""
@@ -97,12 +112,36 @@ class Solver(ABC):
         too."""
         self.solve(problem)
 
+    checks_rest: bool = True       # the template proves infeasibility at rest on the MVC (False: the solver
+                                   # finds it itself, without computing the MVC: reachability, toppra)
+
+    def solve(self, problem, warm=None) -> Solution:
+        """Solve the DiscreteProblem: the one template of every solver. Never raises for an
+        infeasible or failed solve: returns a Solution with that status and the reason.
+          1. the settings check (settings built in Python do not pass through make_settings):
+             a failed Solution naming the first setting outside its valid values;
+          2. `unposable`: failed where the path does not move; with checks_rest, infeasible where
+             the limits are violated even at sd = 0, on the problem's MVC (problem.mvc: computed
+             here, in the timed part, and then read by the solver as problem.mvc);
+          3. the solver's own `_solve(problem)` (`_solve(problem, warm)` for a warm_startable
+             solver: warm = (s, sd), a profile on other points to start from, e.g. the previous
+             round of certified refinement);
+          4. the timing: the checks count in build_time, and the computation time covers the
+             whole call (covering)."""
+        t0 = time.perf_counter()
+        bad = settings_problem(type(self), self.settings)
+        sol = failed(self.name, problem, "failed", bad) if bad else unposable(self.name, problem, self.checks_rest)
+        if sol is None:
+            t1 = time.perf_counter()
+            sol = self._solve(problem, warm) if self.warm_startable else self._solve(problem)
+            sol.build_time += t1 - t0
+        return covering(sol, time.perf_counter() - t0)
+
     @abstractmethod
-    def solve(self, problem) -> Solution:
-        """Solve the DiscreteProblem; never raise for an infeasible or failed solve: return a
-        Solution with that status and the reason. A solver with warm_startable = True also
-        accepts solve(problem, warm=(s, sd)): a profile (for example the previous round of
-        certified refinement, on fewer points) to start from."""
+    def _solve(self, problem, warm=None) -> Solution:
+        """The solver's own algorithm on a posed problem (Solver.solve has checked the settings, that
+        the path moves and, with checks_rest, that rest is feasible: problem.mvc is then computed);
+        its build_time and solve_time are its own timers, the template adds the checks' time."""
 
 
 REGISTRY: dict[str, type] = {}

@@ -35,9 +35,8 @@ import numpy as np
 from ..caches import Cache
 from ..errors import ProblemError
 from ._rows import Rows, make_feasible, row_blocks
-from .base import Capabilities, Settings, Solution, Solver, failed, register, solver_class, unposable
+from .base import Capabilities, Settings, Solution, Solver, failed, register, solver_class
 from .reachability import load_proof, proven
-from .settings import invalid_settings
 
 WARM_STARTS = ("scp", "socp", "none")
 IPOPT_STATUS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "feasible"}
@@ -134,22 +133,16 @@ class Casadi(Solver):
     def warm_up(self, problem) -> None:
         load_proof(problem, self.solve(problem))   # its "optimal" is held to the proof (proven)
 
-    def solve(self, problem, warm=None) -> Solution:
+    def _solve(self, problem, warm=None) -> Solution:
         """warm = (s, sd): a profile on other points (the previous round of certified refinement)
         to start IPOPT from, interpolated in x = sd^2; if IPOPT's point from there is not usable,
         the solve goes on from the usual warm start (`warm_start` setting)."""
         st = self.settings
-        bad = invalid_settings(self, problem)
-        if bad is not None:
-            return bad
         if warm is not None:
             sol = self.solve_from(problem, warm)
             if sol is not None:
                 return sol
         t_start = time.perf_counter()
-        bad = unposable(self.name, problem)
-        if bad is not None:
-            return bad
         warm = self.warm_start(problem)
         t_warm = time.perf_counter()
         if warm is not None and warm.status == "infeasible":
@@ -178,8 +171,6 @@ class Casadi(Solver):
     def solve_from(self, problem, warm) -> Solution | None:
         """IPOPT from the given profile; None when the result is not a usable, feasible point."""
         t_start = time.perf_counter()
-        if unposable(self.name, problem) is not None:
-            return None
         try:
             rows = Rows.from_problem(problem)
         except ProblemError:

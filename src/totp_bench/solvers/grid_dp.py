@@ -140,7 +140,7 @@ class GridDP(Solver):
     Settings = GridDPSettings
     setting_choices = {"objective": OBJECTIVES, "terminal": TERMINALS}
 
-    def solve(self, problem) -> Solution:
+    def _solve(self, problem) -> Solution:
         st = self.settings
         mdp, t0 = posed_mdp(self, problem, st.terminal)
         if t0 is None:

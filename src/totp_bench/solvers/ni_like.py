@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._phase import backward_envelope, forward_under
-from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
+from .base import Capabilities, Settings, Solution, Solver, failed, register
 
 _FORWARD_FAIL = {1: "the maximum deceleration cannot follow the braking curve (greedy condition fails)",
                  2: "the forward pass reaches an infeasible state", 3: "the profile would stand still"}
@@ -38,17 +38,11 @@ class NILike(Solver):
     capabilities = Capabilities(viscous_friction=True, speed_dependent_torque=True)
     Settings = NILikeSettings
 
-    def solve(self, problem) -> Solution:
+    def _solve(self, problem) -> Solution:
         t0 = time.perf_counter()
         args = problem.kernel_args
-        bad = unposable(self.name, problem, rest=False)
-        if bad is not None:
-            return bad
-        mvc = problem.compute_mvc()
+        mvc = problem.mvc   # computed by the template's check of rest (Solver.solve), in build_time
         t1 = time.perf_counter()
-        bad = unposable(self.name, problem, mvc=mvc, build_time=t1 - t0)
-        if bad is not None:
-            return bad
         B, kb = backward_envelope(problem.s, mvc, args)
         if kb >= 0:  # the bisection assumes interval-shaped sets: a failure of the method, not a proof
             return failed(self.name, problem, "failed", f"no state found that can brake towards the end at s = {problem.s[kb]:.6f}",

@@ -18,8 +18,7 @@ from numba import njit
 from ..problem.bounds import segment_bounds
 from ._levels import RANGE_TOL, grid_delta, level_floor
 from ._phase import max_x_reaching
-from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
-from .settings import invalid_settings
+from .base import Capabilities, Settings, Solution, Solver, failed, register
 
 
 @njit(cache=True)
@@ -84,22 +83,13 @@ class NIGM(Solver):
     capabilities = Capabilities(viscous_friction=True, speed_dependent_torque=True, grid=True)
     Settings = NIGMSettings
 
-    def solve(self, problem) -> Solution:
-        bad = invalid_settings(self, problem)
-        if bad is not None:
-            return bad
+    def _solve(self, problem) -> Solution:
         t0 = time.perf_counter()
         M = int(self.settings.levels)
-        bad = unposable(self.name, problem, rest=False)
-        if bad is not None:
-            return bad
         delta = grid_delta(problem, M)
-        mvc = problem.compute_mvc()
+        mvc = problem.mvc   # computed by the template's check of rest (Solver.solve), in build_time
         t1 = time.perf_counter()
         extras = {"levels": M, "delta": delta}
-        bad = unposable(self.name, problem, mvc=mvc, build_time=t1 - t0, extras=extras)
-        if bad is not None:
-            return bad
         L, B, kf, kind = nigm_kernel(problem.s, mvc, delta, M, problem.kernel_args)
         t2 = time.perf_counter()
         if kf >= 0:  # the grid and the greedy passes failed here; the problem may still be feasible

@@ -67,8 +67,7 @@ from ..problem.profile import execution_time
 from ..problem.bounds import accel_bounds_arrays, segment_bounds
 from ._kkt import polish
 from ._phase import BISECT, max_x_reaching
-from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
-from .settings import invalid_settings
+from .base import Capabilities, Settings, Solution, Solver, failed, register
 
 ALPHA_TOL = 1e-12    # |alpha| of a row (rows are O(1)) below this: the row does not bound u
 KERNEL_RTOL = 1e-8   # rows and the u-interval kernel are two codings of one limit set: agreement
@@ -589,14 +588,10 @@ class Reachability(Solver):
     def warm_up(self, problem) -> None:
         load_proof(problem, self.solve(problem))
 
-    def solve(self, problem) -> Solution:
-        bad = invalid_settings(self, problem)
-        if bad is not None:
-            return bad
+    checks_rest = False   # the controllable sets find infeasibility, at rest or not, without the MVC
+
+    def _solve(self, problem) -> Solution:
         t0 = time.perf_counter()
-        bad = unposable(self.name, problem, rest=False)
-        if bad is not None:
-            return bad
         ybar = problem.sd_velocity_limit
         if problem.interpolation:
             return self._solve_segments(problem, t0)

@@ -32,7 +32,6 @@ from ._convex import SOLVED, clarabel_options, convex_model
 from ._rows import Rows, make_feasible, tangent_bound
 from .base import Capabilities, Settings, Solution, Solver, register
 from .reachability import load_proof, proven
-from .settings import invalid_settings
 from .socp import APPROXIMATIONS, SOCP, SOCPSettings
 
 
@@ -79,11 +78,8 @@ class SCP(Solver):
     def warm_up(self, problem) -> None:
         load_proof(problem, self.solve(problem))   # its "optimal" is held to the proof (proven)
 
-    def solve(self, problem) -> Solution:
+    def _solve(self, problem) -> Solution:
         st = self.settings
-        bad = invalid_settings(self, problem)
-        if bad is not None:
-            return bad
         start = SOCP(SOCPSettings(approximation=st.start_approximation, tangent_floor=st.tangent_floor,
                                   clarabel_tol=st.clarabel_tol, clarabel_max_iter=st.clarabel_max_iter,
                                   feas_tol=st.feas_tol)).solve(problem)

@@ -45,8 +45,7 @@ import numpy as np
 from ..errors import ProblemError
 from ._convex import INFEASIBLE, SOLVED, ConvexResult, clarabel_options, convex_model
 from ._rows import Rows, locate_infeasibility, make_feasible, tangent_bound
-from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
-from .settings import invalid_settings
+from .base import Capabilities, Settings, Solution, Solver, failed, register
 
 APPROXIMATIONS = ("mvc-tangent", "velocity-limit")
 
@@ -71,15 +70,9 @@ class SOCP(Solver):
     Settings = SOCPSettings
     setting_choices = {"approximation": APPROXIMATIONS}
 
-    def solve(self, problem) -> Solution:
+    def _solve(self, problem) -> Solution:
         st = self.settings
-        bad = invalid_settings(self, problem)
-        if bad is not None:
-            return bad
         t_start = time.perf_counter()
-        bad = unposable(self.name, problem)
-        if bad is not None:
-            return bad
         try:
             rows = Rows.from_problem(problem)
         except ProblemError as exc:

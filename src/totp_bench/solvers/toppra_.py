@@ -46,8 +46,7 @@ from toppra.interpolator import AbstractGeometricPath
 from ..errors import ProblemError
 from ..problem.problem import violated_at_rest
 from ..problem.profile import execution_time
-from .base import Capabilities, Settings, Solution, Solver, failed, register, unposable
-from .settings import invalid_settings
+from .base import Capabilities, Settings, Solution, Solver, failed, register
 from .reachability import load_proof, proven
 
 APPROXIMATIONS = ("mvc-tangent", "velocity-bound")
@@ -226,15 +225,11 @@ class Toppra(Solver):
     def warm_up(self, problem) -> None:
         load_proof(problem, self.solve(problem))   # its "optimal" is held to the proof (proven)
 
-    def solve(self, problem) -> Solution:
+    checks_rest = False   # toppra's controllable sets find infeasibility itself (_failure)
+
+    def _solve(self, problem) -> Solution:
         st = self.settings
-        bad = invalid_settings(self, problem)
-        if bad is not None:
-            return bad
         t0 = time.perf_counter()
-        bad = unposable(self.name, problem, rest=False)
-        if bad is not None:
-            return bad
         try:
             rows = problem.rows(include_velocity=False)
             behind = problem.rows(include_velocity=False, side="behind") if problem.interpolation else None
