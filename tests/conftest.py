@@ -120,12 +120,12 @@ def grid_violations(problem, sd, M):
 
 def both_end_residuals(problem, sd, include_velocity=True):
     """Largest residual of the near rows ('ahead', at (u_k, x_k)) and of the far rows ('behind',
-    at (u_k, x_{k+1})), k = 0..N-2, computed here from problem.rows (independent of every solver)."""
+    at (u_k, x_{k+1})), k = 0..N-2, computed here from problem.constraints.point_rows (independent of every solver)."""
     sd = np.asarray(sd, float)
     x = sd * sd
     u = np.diff(x) / (2.0 * np.diff(problem.s))
-    A, B, G, D, _ = problem.rows(include_velocity=include_velocity, side="ahead")
+    A, B, G, D, _ = problem.constraints.point_rows("ahead", speed=include_velocity)
     near = A[:-1] * u[:, None] + B[:-1] * x[:-1, None] + G[:-1] * sd[:-1, None] + D[:-1]
-    A, B, G, D, _ = problem.rows(include_velocity=include_velocity, side="behind")
+    A, B, G, D, _ = problem.constraints.point_rows("behind", speed=include_velocity)
     far = A[1:] * u[:, None] + B[1:] * x[1:, None] + G[1:] * sd[1:, None] + D[1:]
     return float(near.max()), float(far.max())

@@ -60,13 +60,13 @@ def test_rows_blocks_of_both_schemes(small):
     np.testing.assert_array_equal(col.pt, np.arange(K))
     np.testing.assert_array_equal(itp.seg, np.r_[np.arange(K), np.arange(K)])
     np.testing.assert_array_equal(itp.pt, np.r_[np.arange(K), np.arange(1, N)])
-    A, B, G, D, _ = small["interpolation"].rows(include_velocity=False, side="behind")
+    A, B, G, D, _ = small["interpolation"].constraints.point_rows("behind", speed=False)
     np.testing.assert_array_equal(itp.alpha[:K], col.alpha)
     np.testing.assert_array_equal(itp.beta[K:], B[1:])
     np.testing.assert_array_equal(itp.gamma[K:], G[1:])
     assert col.fingerprint() != itp.fingerprint()
     # the behind rows differ from the ahead rows at the junctions only, and there are junctions
-    Ba = small["interpolation"].rows(include_velocity=False)[1]
+    Ba = small["interpolation"].constraints.point_rows("ahead", speed=False)[1]
     assert np.any(Ba[1:] != B[1:])
 
 

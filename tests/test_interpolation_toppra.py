@@ -13,7 +13,7 @@ from conftest import ONE_JOINT, both_end_residuals
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
-from totp_bench.solvers.toppra_ import affine_rows, run_toppra, scheme_rows, stacked_rows
+from totp_bench.solvers.toppra_ import affine_rows, run_toppra, scheme_rows
 
 TOL = 1e-6  # rows are scaled O(1)
 
@@ -88,7 +88,7 @@ def test_interpolation_is_no_faster_than_collocation_on_the_convex_case(small, s
 def test_toppra_own_interpolation_is_wrong_at_junctions(small):
     """Why the far rows are built here: toppra's own scheme (ahead q'' at i+1) breaks the behind rows."""
     p = small["convex"]
-    a, b, c, xb = affine_rows(p.rows(include_velocity=False), p, "mvc-tangent")
+    a, b, c, xb = affine_rows(p.constraints.point_rows("ahead", speed=False), p, "mvc-tangent")
     sd = run_toppra(p, a, b, c, xb, True, "seidel")[0]
     assert residuals(p, sd)[1] > 1e-2
 
@@ -96,10 +96,10 @@ def test_toppra_own_interpolation_is_wrong_at_junctions(small):
 def test_stacked_rows_equal_toppra_own_without_junctions(small):
     """With behind = ahead the stacked constraint is toppra's canlinear_colloc_to_interpolate."""
     p = small["convex"]
-    a, b, c, _ = affine_rows(p.rows(include_velocity=False), p, "mvc-tangent")
+    a, b, c, _ = affine_rows(p.constraints.point_rows("ahead", speed=False), p, "mvc-tangent")
     R = a.shape[1]
     own = canlinear_colloc_to_interpolate(a, b, c, np.eye(R), np.zeros(R), None, None, p.s, identical=True)
-    for mine, theirs in zip(stacked_rows((a, b, c), (a, b, c), p.s), own[:3]):
+    for mine, theirs in zip(p.constraints.far_in_stage((a, b, c), (a, b, c)), own[:3]):
         np.testing.assert_array_equal(mine, theirs)
 
 
@@ -110,10 +110,10 @@ def test_no_junction_uses_toppra_own_interpolation(small):
     p = dataclasses.replace(p, c_left=p.c, qpp_left=p.qpp, g_left=p.g, _mvc=None)
     sol = make_solver("toppra").solve(p)
     assert sol.ok and sol.extras["toppra_discretization"] == "interpolation (toppra's own)"
-    rows = p.rows(include_velocity=False)
-    assert scheme_rows(p, rows, p.rows(include_velocity=False, side="behind"), "mvc-tangent")[4]
+    rows = p.constraints.point_rows("ahead", speed=False)
+    assert scheme_rows(p, rows, p.constraints.point_rows("behind", speed=False), "mvc-tangent")[4]
     a, b, c, xb = affine_rows(rows, p, "mvc-tangent")
-    sd = run_toppra(p, *stacked_rows((a, b, c), (a, b, c), p.s), xb, False, "seidel")[0]
+    sd = run_toppra(p, *p.constraints.far_in_stage((a, b, c), (a, b, c)), xb, False, "seidel")[0]
     np.testing.assert_allclose(sd, sol.sd, rtol=1e-10, atol=1e-12)
     one = build(Scenario(robot=str(ONE_JOINT), torque="constant", friction="none", discretisation="uniform",
                          points=60)).variant(scheme="interpolation")
@@ -127,7 +127,7 @@ def test_far_rows_affine_bound_at_the_far_point(small, approximation):
     """The far block of stage i bounds the true behind rows of point i+1 over 0 <= x_{i+1} <= X_{i+1},
     for any u_i (a' u + b' x_i + c' = a u + b x_{i+1} + c), and for the re-tangent x_star too."""
     p = small["full"]
-    rows, behind = p.rows(include_velocity=False), p.rows(include_velocity=False, side="behind")
+    rows, behind = p.constraints.point_rows("ahead", speed=False), p.constraints.point_rows("behind", speed=False)
     al, be, ga, de, _ = behind
     R = al.shape[1]
     x_star = np.linspace(0.1, 4.0, p.N)

@@ -82,7 +82,7 @@ def test_mvc_is_the_feasibility_boundary(problems):
 def test_canonical_rows_match_accel_bounds(problems):
     """u is admissible by the rows exactly when it is inside accel_bounds (methods.md sec. 0)."""
     pr = problems["speed-dependent"]
-    A, B, G, D, labels = pr.rows()
+    A, B, G, D, labels = pr.constraints.point_rows()
     rng = np.random.default_rng(3)
     for k in rng.choice(pr.N, 20, replace=False):
         sd = rng.uniform(0.2, 0.95) * pr.mvc[k]

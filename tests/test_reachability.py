@@ -14,7 +14,7 @@ from totp_bench.evaluation import check_profile
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
-from totp_bench.solvers import reachability as R
+from totp_bench.solvers import _controllable as R
 
 I_ONE, L_ONE, TAU0 = 0.5, 2.0, 10.0            # tests/data/one_joint: inertia, path length, peak torque
 K_ONE = 8.0 / (600 * 2 * math.pi / 60)          # slope of its acceleration curve [N m s/rad]
@@ -239,10 +239,11 @@ def test_exact_reachability_equals_casadi_and_is_certified(case, greedy_failing)
 def test_the_certificate_refuses_a_nonconvex_lagrangian():
     """One free speed y_1 between rests, one lower u-bound row at segment 0 with a large
     multiplier: its Hessian -lambda / Delta outweighs T's, so no bound is claimed."""
+    from totp_bench.problem.constraints import StageRows
     from totp_bench.solvers._kkt import lagrangian_bound
     dl = np.array([0.01, 0.01])
     z = np.zeros(2)
-    rows = (np.array([0, 1]), np.array([-1.0, 0.0]), z, z, z, z, np.array([-1.0, -1.0]))
+    rows = StageRows(np.array([0, 1]), np.array([-1.0, 0.0]), z, z, z, z, np.array([-1.0, -1.0]))
     y = np.array([0.0, 1.0, 0.0])
     bound, convex = lagrangian_bound(y, np.array([1.0, 0.0]), np.zeros(3), np.full(3, 2.0), dl, 1.0, rows)
     assert not convex and bound == -math.inf

@@ -72,7 +72,7 @@ def test_first_pass_velocity_bound_is_conservative(reference_problem, solved):
 def test_affine_rows_bound_the_true_rows(reference_problem, approximation):
     """Every affine row lies above its true row wherever toppra may go (0 <= x <= X_k)."""
     p = reference_problem
-    rows = p.rows(include_velocity=False)
+    rows = p.constraints.point_rows("ahead", speed=False)
     alpha, beta, gamma, delta, _ = rows
     a, b, c, xbound = affine_rows(rows, p, approximation)
     assert np.array_equal(a, alpha)

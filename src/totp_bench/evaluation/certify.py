@@ -35,11 +35,11 @@ import numpy as np
 from ..errors import TotpError
 from ..problem.discretize import refined
 from ..problem.profile import execution_time
+from ..problem.scheme import ERROR_ORDER
 from .checker import check_solution
 
 MAX_SPLIT = 16      # parts a segment is split into in one round, at most
 SAFETY = 0.7        # aim below TOL when choosing the number of parts
-ORDER = {"collocation": 1, "interpolation": 2}
 
 
 @dataclass
@@ -65,7 +65,7 @@ class Certification:
 def split_points(s, segment_pct, tol_pct, scheme):
     """The new points of one refinement round (module docstring)."""
     bad = np.nonzero(segment_pct > tol_pct)[0]
-    order = ORDER[scheme]
+    order = ERROR_ORDER[scheme]
     new = []
     for k in bad:
         ratio = segment_pct[k] / (SAFETY * tol_pct)

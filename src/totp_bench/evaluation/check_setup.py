@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import TotpError
-from ..model.path import load_path
+from ..model.path_file import load_path
 from ..model.robot import FRICTION_MODES, TORQUE_MODES
 from ..model.robot_file import load_robot
-from ..problem.problem import SCHEMES
+from ..problem.scheme import SCHEMES
 from ..problem.scenario import Scenario, load_scenario_path
 from .checker import EXECUTABLE_TOL_PCT
 

@@ -32,6 +32,7 @@ import numpy as np
 from ..errors import ProblemError
 from ..model.robot import QD_DEADBAND
 from ..problem.discretize import velocity_reversals, with_left
+from ..problem.scheme import check_scheme, far_rows
 from .metrics import segment_times
 
 MAX_SAMPLES = 2_000_000
@@ -309,8 +310,7 @@ def check_profile(robot, path, s, sd, torque, friction, rate=1000.0, scheme="col
                   keep_samples=False, grid_states=None) -> CheckReport:
     """The check of a grid profile (module docstring); keep_samples keeps the controller-rate
     samples in report.controller (for trajectory_<rate>hz.csv)."""
-    if scheme not in ("collocation", "interpolation"):
-        raise ProblemError(f"unknown scheme {scheme!r}")
+    check_scheme(scheme)
     smp = evaluate_samples(robot, path, s, sd, torque, friction, rate, grid_states)
     # a time sample on a segment start repeats that grid point: counted once, as the grid point
     T = float(smp.t.max(initial=0.0))
@@ -318,7 +318,7 @@ def check_profile(robot, path, s, sd, torque, friction, rate=1000.0, scheme="col
     dup = inner & (smp.t - np.concatenate([[0.0], np.cumsum(segment_times(s, sd))])[smp.seg]
                    <= GRID_TAU * max(1.0, T))
     dup[np.nonzero(inner)[0][-1]] = False  # the final point is the end of the last segment: kept
-    grid = (smp.kind == START) | ((smp.kind == END) & (scheme == "interpolation"))
+    grid = (smp.kind == START) | ((smp.kind == END) & far_rows(scheme))
     stats = ~dup
     rep = _report(smp.select(stats), grid[stats], robot.nq, len(s) - 1, rate, scheme, False)
     if keep_samples:

@@ -82,20 +82,34 @@ def accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, li
     return lo, hi  # the actual ends even when lo > hi: on the MVC they cross by round-off only
 
 
+@njit(cache=True, inline="always")
+def accel_bounds(k, sd, args):
+    """(u_lo, u_hi) of the near end: point k with the coefficients ahead of it (args: KernelArgs)."""
+    return accel_bounds_arrays(k, sd, args.m, args.c, args.f, args.g, args.qp, args.qpp, args.vmax, args.amax,
+                               args.lim_w, args.lim_T, args.lim_n)
+
+
+@njit(cache=True, inline="always")
+def far_accel_bounds(k, sd, args):
+    """(u_lo, u_hi) of the far end: point k with the coefficients of the piece behind it."""
+    return accel_bounds_arrays(k, sd, args.m, args.c_far, args.f, args.g_far, args.qp, args.qpp_far, args.vmax,
+                               args.amax, args.lim_w, args.lim_T, args.lim_n)
+
+
 @njit(cache=True)
-def mvc_arrays(sd_vel, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, lim_n, scan=64, iters=60):
+def mvc_arrays(sd_vel, args, scan=64, iters=60):
     """Maximum velocity curve: per point the largest sd in [0, sd_vel[k]] whose u-interval is not
     empty, assuming the feasible sd form one interval [0, mvc] (scan for the first infeasible
     sample, then bisect). -1 where the point is infeasible even at rest."""
-    N = m.shape[0]
+    N = args.m.shape[0]
     out = np.empty(N)
     for k in range(N):
-        lo, hi = accel_bounds_arrays(k, 0.0, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, lim_n)
+        lo, hi = accel_bounds(k, 0.0, args)
         if lo > hi:
             out[k] = -1.0
             continue
         top = sd_vel[k]
-        lo, hi = accel_bounds_arrays(k, top, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, lim_n)
+        lo, hi = accel_bounds(k, top, args)
         if lo <= hi:
             out[k] = top
             continue
@@ -103,14 +117,14 @@ def mvc_arrays(sd_vel, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, lim_n, sca
         b = top
         for i in range(1, scan + 1):
             sd = top * i / scan
-            lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, lim_n)
+            lo, hi = accel_bounds(k, sd, args)
             if lo > hi:
                 b = sd
                 break
             a = sd
         for _ in range(iters):
             mid = 0.5 * (a + b)
-            lo, hi = accel_bounds_arrays(k, mid, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, lim_n)
+            lo, hi = accel_bounds(k, mid, args)
             if lo <= hi:
                 a = mid
             else:
@@ -123,12 +137,11 @@ def mvc_arrays(sd_vel, m, c, f, g, qp, qpp, vmax, amax, lim_w, lim_T, lim_n, sca
 def far_ok(k1, x1, u, args):
     """Whether acceleration u holds at point k1 with x1 = sd^2 (the far end of segment k1 - 1),
     with the left coefficients (c_left, qpp_left) of k1."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     if x1 < 0.0:
         if x1 < -1e-14:
             return False
         x1 = 0.0
-    lo, hi = accel_bounds_arrays(k1, math.sqrt(x1), m, cL, f, gL, qp, qL, vmax, amax, lw, lT, ln)
+    lo, hi = far_accel_bounds(k1, math.sqrt(x1), args)
     if lo > hi + FAR_RTOL * (1.0 + abs(lo) + abs(hi)):
         return False
     tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))
@@ -141,13 +154,12 @@ def _far_margin(k, x, dk, u, args):
     coefficients, >= 0 where u holds there; -inf where the far state itself is infeasible. Both
     ends count for either edge: the far end's lower bound can move faster than u itself (a joint
     with a small inertia term and a large x-term), and then it bounds u from above."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     x1 = x + 2.0 * dk * u
     if x1 < 0.0:
         if x1 < -1e-14:
             return -math.inf
         x1 = 0.0
-    lo, hi = accel_bounds_arrays(k + 1, math.sqrt(x1), m, cL, f, gL, qp, qL, vmax, amax, lw, lT, ln)
+    lo, hi = far_accel_bounds(k + 1, math.sqrt(x1), args)
     if lo == math.inf:
         return -math.inf
     tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))
@@ -200,9 +212,8 @@ def segment_bounds(k, sd, dk, args, need=3):
     """(u_lo, u_hi) of segment k starting at (s_k, sd) under the problem's scheme (module
     docstring); (inf, -inf) when no u satisfies both ends. need: 1 = only u_lo is wanted, 2 = only
     u_hi (the other end is then the near end's, not cut by the far end), 3 = both."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
-    lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
-    if not interp or lo > hi:
+    lo, hi = accel_bounds(k, sd, args)
+    if not args.interpolation or lo > hi:
         return lo, hi
     x = sd * sd
     if lo < -x / (2.0 * dk):   # x_{k+1} >= 0
@@ -237,10 +248,9 @@ def stop_ok(k, x, dk, args):
     u-interval of (k, sd_k) and, under interpolation, in that of (k+1, 0) (left coefficients).
     Tested exactly at sd_{k+1} = 0: near rest sqrt(x_{k+1}) makes the far-end bound move with an
     infinite slope, so a small slack in x_{k+1} is a large one in u."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
-    lo, hi = accel_bounds_arrays(k, math.sqrt(x), m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+    lo, hi = accel_bounds(k, math.sqrt(x), args)
     u = -x / (2.0 * dk)
     tol = FAR_RTOL * (1.0 + abs(lo) + abs(hi))
     if not (lo - tol <= u <= hi + tol):
         return False
-    return (not interp) or far_ok(k + 1, 0.0, u, args)
+    return (not args.interpolation) or far_ok(k + 1, 0.0, u, args)

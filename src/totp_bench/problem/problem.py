@@ -6,7 +6,7 @@ Points s_0 < ... < s_{N-1}; at each point the coefficients of
     g = G(q) + Fc sgn(q') (friction 'coulomb' or 'full')
 from pinocchio's rnea (the armature, i.e. the reflected rotor inertia, included):
     g_rigid = rnea(q, 0, 0), m = rnea(q, 0, q') - g_rigid, c = rnea(q, q', q'') - g_rigid.
-Two constraint schemes (toppra's names), `scheme`:
+Two constraint schemes (toppra's names, problem/scheme.py), `scheme`:
   - collocation (the paper's, eqs. 16-17): x = sd^2, u_k constant on segment k,
     x_{k+1} = x_k + 2 Delta_k u_k; the limits are imposed at (s_k, sd_k, u_k) only, so between
     points they hold up to an O(Delta) error;
@@ -17,7 +17,8 @@ Two constraint schemes (toppra's names), `scheme`:
     piece BEHIND it (c_left, qpp_left: the one-sided q'' of the segment's own piece; they differ
     from c, qpp at path junctions only). In the kernels: u_k must lie in the u-interval of
     (k, sd_k) and in that of (k+1, sd_{k+1}) computed with the left coefficients
-    (bounds.segment_bounds).
+    (bounds.segment_bounds). The rows of either scheme, in every layout a solver takes, are built
+    in one place: constraints.ConstraintRows (`DiscreteProblem.constraints`).
 
 sgn(q') (eq. 8) uses a dead band: |q'_j| <= QD_DEADBAND = 1e-9 counts as 0 (the wrist joint of the
 reference path has q'_4 = 0 up to round-off); the checker uses the same band (model.robot). At a
@@ -33,9 +34,9 @@ import pinocchio as pin
 
 from ..errors import ProblemError
 from ..model.robot import FRICTION_MODES, QD_DEADBAND, TORQUE_MODES
-from .bounds import accel_bounds_arrays, mvc_arrays, segment_bounds
-
-SCHEMES = ("collocation", "interpolation")
+from .bounds import accel_bounds, mvc_arrays, segment_bounds
+from .constraints import ConstraintRows
+from .scheme import check_scheme, far_rows
 
 
 def stands_still(s: float) -> str:
@@ -74,10 +75,10 @@ class DiscreteProblem:
     qpp_left: np.ndarray = None
     g_left: np.ndarray = None     # g with the friction sign of the segment arriving (velocity reversals)
     _mvc: np.ndarray = field(default=None, repr=False)
+    _constraints: ConstraintRows = field(default=None, init=False, repr=False, compare=False)   # built once
 
     def __post_init__(self):
-        if self.scheme not in SCHEMES:
-            raise ProblemError(f"unknown scheme {self.scheme!r}; use one of {', '.join(SCHEMES)}")
+        check_scheme(self.scheme)
         if self.qpp_left is None:
             self.qpp_left, self.c_left = self.qpp, self.c
         if self.g_left is None:
@@ -94,19 +95,26 @@ class DiscreteProblem:
 
     @property
     def interpolation(self) -> bool:
-        return self.scheme == "interpolation"
+        """Whether the scheme imposes each segment's far end too (scheme.far_rows)."""
+        return far_rows(self.scheme)
+
+    @property
+    def constraints(self) -> ConstraintRows:
+        """The constraint rows under the scheme, in every layout the solvers take, built once per
+        problem object (uncached() and head() start without them, so a timed solve builds its own)."""
+        if self._constraints is None:
+            self._constraints = ConstraintRows(self)
+        return self._constraints
 
     @property
     def kernel_args(self):
-        """The arrays the compiled kernels take after (k, sd): the 11 of accel_bounds_arrays, then
-        the scheme flag and the far-end (left) coefficients c_left, qpp_left, g_left."""
-        return (self.m, self.c, self.f, self.g, self.qp, self.qpp, self.vmax, self.amax,
-                self.lim_w, self.lim_T, self.lim_n, self.interpolation, self.c_left, self.qpp_left, self.g_left)
+        """The arrays the compiled kernels take after (k, sd): constraints.KernelArgs."""
+        return self.constraints.kernel
 
     # --- the u-interval and the MVC ----------------------------------------------------
     def accel_bounds(self, k: int, sd: float):
         """(u_lo, u_hi) at point k and pseudo-velocity sd (eqs. 19-20); (inf, -inf) if infeasible."""
-        return accel_bounds_arrays(int(k), float(sd), *self.kernel_args[:11])
+        return accel_bounds(int(k), float(sd), self.kernel_args)
 
     def segment_bounds(self, k: int, sd: float):
         """(u_lo, u_hi) of segment k from (s_k, sd): accel_bounds under collocation; under
@@ -132,11 +140,11 @@ class DiscreteProblem:
         k = self.standstill_point()
         if k is not None:
             raise ProblemError(stands_still(self.s[k]))
-        return mvc_arrays(self.sd_velocity_limit, *self.kernel_args[:11])
+        return mvc_arrays(self.sd_velocity_limit, self.kernel_args)
 
     def uncached(self) -> "DiscreteProblem":
-        """The same problem without its cached MVC (a shallow copy): what every timed solve gets
-        (evaluation/run.py), so that each solver pays for the MVC it uses."""
+        """The same problem without its cached MVC and rows (a shallow copy): what every timed solve
+        gets (evaluation/run.py), so that each solver pays for the MVC and the rows it uses."""
         return dataclasses.replace(self, _mvc=None)
 
     @property
@@ -166,45 +174,6 @@ class DiscreteProblem:
     def torque_limit_at(self, k, sd):
         w = np.abs(self.qp[k]) * sd
         return np.array([self.curves[j](w[j]) for j in range(self.n)])
-
-    # --- canonical rows alpha u + beta x + gamma sqrt(x) + delta <= 0 (methods.md sec. 0) --
-    def rows(self, include_velocity=True, side="ahead"):
-        """Rows per point, each divided by a positive scale (its torque or speed bound) so that
-        all rows are O(1). Returns alpha, beta, gamma, delta of shape (N, R) and a list of R
-        labels. Exact only for concave torque-speed curves (min over the segment lines).
-        side="behind": with the coefficients of the segment arriving at each point (c_left,
-        qpp_left, g_left), the rows of its far end (interpolation scheme)."""
-        if side not in ("ahead", "behind"):
-            raise ValueError(f"side must be 'ahead' or 'behind', got {side!r}")
-        cc, qpp, gg = (self.c, self.qpp, self.g) if side == "ahead" else (self.c_left, self.qpp_left, self.g_left)
-        A, B, G, D, labels = [], [], [], [], []
-        aq = np.abs(self.qp)
-        for j, curve in enumerate(self.curves):
-            if not curve.is_concave():
-                raise ProblemError(f"joint {j + 1}: the {self.torque} torque-speed curve is not concave, "
-                                   "so it cannot be written as linear rows")
-            a_lines, b_lines = curve.segment_lines()
-            for i, (a, b) in enumerate(zip(a_lines, b_lines)):
-                if i > 0 and np.isclose(a, a_lines[i - 1]) and np.isclose(b, b_lines[i - 1]):
-                    continue
-                sc = 1.0 / max(abs(a), 1e-12)
-                for sign in (1.0, -1.0):
-                    A.append(sign * self.m[:, j] * sc)
-                    B.append(sign * cc[:, j] * sc)
-                    G.append((sign * self.f[:, j] - b * aq[:, j]) * sc)
-                    D.append((sign * gg[:, j] - a) * sc)
-                    labels.append(f"tau{j + 1}{'+' if sign > 0 else '-'}seg{i}")
-            if np.isfinite(self.amax[j]):
-                sc = 1.0 / self.amax[j]
-                for sign in (1.0, -1.0):
-                    A.append(sign * self.qp[:, j] * sc); B.append(sign * qpp[:, j] * sc)
-                    G.append(np.zeros(self.N)); D.append(np.full(self.N, -1.0))
-                    labels.append(f"qdd{j + 1}{'+' if sign > 0 else '-'}")
-            if include_velocity:
-                A.append(np.zeros(self.N)); B.append(aq[:, j] ** 2 / self.vmax[j] ** 2)
-                G.append(np.zeros(self.N)); D.append(np.full(self.N, -1.0))
-                labels.append(f"qd{j + 1}")
-        return (np.stack(A, 1), np.stack(B, 1), np.stack(G, 1), np.stack(D, 1), labels)
 
     def variant(self, torque=None, friction=None, scheme=None) -> "DiscreteProblem":
         """The same robot, path and points under other limits (reuses the IK of the points); the
@@ -270,8 +239,6 @@ def build_problem(robot, path, disc, torque="speed-dependent", friction="full",
         raise ProblemError(f"unknown friction mode {friction!r}; use one of {', '.join(FRICTION_MODES)}")
     qp = disc.qp.copy()
     qp[np.abs(qp) <= QD_DEADBAND] = 0.0   # round-off of a joint the path does not move
-    if scheme not in SCHEMES:
-        raise ProblemError(f"unknown scheme {scheme!r}; use one of {', '.join(SCHEMES)}")
     qpp = disc.qpp.copy()
     qpp[np.abs(qpp) <= QD_DEADBAND] = 0.0
     m, c, f, g = coefficients(robot, disc.q, qp, qpp, friction)

@@ -172,7 +172,7 @@ def torque_samples(problem, s, sd, rate=1000.0):
                            grid_states=known_grid_states(problem, s))
     ctrl = smp.select(smp.kind == INNER)
     ctrl = ctrl.select(np.argsort(ctrl.t, kind="stable"))
-    grid_kinds = (START, END) if problem.scheme == "interpolation" else (START,)
+    grid_kinds = (START, END) if problem.interpolation else (START,)
     return ctrl, smp.select(np.isin(smp.kind, grid_kinds))
 
 

@@ -1,7 +1,9 @@
 """Verscheure's SOCP of one set of rows (solvers/socp.py explains the program), compiled once in
 cvxpy and solved by Clarabel; the compiled programs are kept in a cache (caches.py) keyed by the
-rows' fingerprint, so repeated solves and every SCP iteration only update the tangent Parameters."""
+rows' fingerprint, so repeated solves and every SCP iteration only update the tangent Parameters.
+socp_solution is the whole SOCP solve with its status: socp's algorithm, and scp's start."""
 
+import time
 import warnings
 from dataclasses import dataclass
 
@@ -10,7 +12,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..caches import Cache
-from ._rows import Rows
+from ..errors import ProblemError
+from ..problem.row_blocks import Rows
+from ._rows import locate_infeasibility, make_feasible, tangent_bound
+from .base import Solution, failed
 
 SOLVED = "Solved"
 INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
@@ -101,3 +106,64 @@ def convex_model(rows: Rows):
 def clarabel_options(settings) -> dict:
     tol = float(settings.clarabel_tol)
     return {"tol_gap_abs": tol, "tol_gap_rel": tol, "tol_feas": tol, "max_iter": int(settings.clarabel_max_iter)}
+
+
+# --- the SOCP solve (socp.py; scp.py's start) ----------------------------------------------------
+APPROXIMATIONS = ("mvc-tangent", "velocity-limit")   # socp's bound of sqrt(x) in gamma > 0 rows
+
+
+def socp_solution(name, problem, approximation, tangent_floor, clarabel_opts, feas_tol) -> Solution:
+    """Verscheure's SOCP on the problem's row blocks (socp.py's docstring), under the conservative
+    bound `approximation` of sqrt(x) in gamma > 0 rows: the Solution, named `name`."""
+    t_start = time.perf_counter()
+    try:
+        rows = problem.constraints.blocks
+    except ProblemError as exc:
+        return failed(name, problem, "failed", str(exc))
+    model, cached = convex_model(rows)
+    build_time = time.perf_counter() - t_start
+    t0, t1 = upper_bound(problem, rows, approximation, tangent_floor)
+    res = model.solve(t0, t1, clarabel_opts)
+    exact = not rows.approximated.any()
+    extras = {"clarabel_status": res.status, "clarabel_iterations": res.iterations, "compiled_from_cache": cached,
+              "approximation": "none (all rows convex)" if exact else approximation}
+    sol = profile_solution(name, problem, rows, res, feas_tol, exact, build_time, extras)
+    sol.solve_time = time.perf_counter() - t_start - build_time
+    return sol
+
+
+def upper_bound(problem, rows: Rows, approximation, tangent_floor):
+    """(t0, t1) per row block of the chosen conservative bound sqrt(b_pt) <= t0 + t1 b_pt."""
+    if approximation == "velocity-limit":
+        t0 = rows.sd_max[rows.pt].copy()
+        t0[rows.fixed] = 0.0
+        return t0, np.zeros_like(t0)
+    floor = tangent_floor * float(np.max(rows.sd_max)) ** 2
+    return tangent_bound(np.maximum(problem.mvc, 0.0) ** 2, floor, rows.pt)
+
+
+def profile_solution(name, problem, rows, res: ConvexResult, feas_tol, exact, build_time, extras) -> Solution:
+    """The Solution of one convex solve: status from Clarabel's raw status and the exact-row
+    check of the cleaned profile (a stalled solve whose point holds the rows is 'feasible')."""
+    if res.status in INFEASIBLE:
+        where = locate_infeasibility(problem)
+        if exact:  # the convex program is the problem itself: Clarabel's certificate is the proof
+            return failed(name, problem, "infeasible", f"Clarabel: {res.status}" + (f"; NI-like: {where}" if where else ""),
+                          build_time=build_time, extras=extras)
+        if where is not None:
+            return failed(name, problem, "failed", f"Clarabel: {res.status} for the conservative approximation; "
+                          f"NI-like fails too: {where}", build_time=build_time, extras=extras)
+        return failed(name, problem, "failed", f"Clarabel: {res.status} for the conservative approximation, "
+                      "although the exact problem is feasible (NI-like finds a profile)", build_time=build_time,
+                      extras=extras)
+    if res.b is None:
+        return failed(name, problem, "failed", f"Clarabel returned no point ({res.status})", build_time=build_time,
+                      extras=extras)
+    rep = make_feasible(rows, np.sqrt(np.maximum(res.b, 0.0)), feas_tol)
+    extras.update(max_row_violation=rep.violation, shrink=rep.shrink)
+    if rep.sd is None:
+        return failed(name, problem, "failed", f"Clarabel {res.status}: the profile violates row {rep.row} at "
+                      f"s = {problem.s[rep.k]:.6f} by {rep.violation:.2e} (relative), even after shrinking",
+                      build_time=build_time, extras=extras)
+    status = "optimal" if (res.status == SOLVED and exact) else "feasible"
+    return Solution(name, problem.s.copy(), rep.sd, status, build_time=build_time, exact=exact, extras=extras)

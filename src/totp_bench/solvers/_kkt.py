@@ -45,11 +45,11 @@ MAX_ITER = 300
 NO_TRACE = np.zeros((0, 5))   # interior_point's trace argument when no trace is wanted
 
 
-# --- the rows, flat: row m belongs to segment seg[m] -------------------------------------------
+# --- the rows, flat (constraints.StageRows): row m belongs to segment seg[m] ---------------------
 @njit(cache=True)
 def _rows_eval(y, dl, rows, c, g0, g1):
     """c_m and its partial derivatives w.r.t. y_k (g0) and y_{k+1} (g1), k = seg[m], in place."""
-    seg, A, B0, G0, B1, G1, D = rows
+    seg, A, B0, G0, B1, G1, D = rows.seg, rows.alpha, rows.beta0, rows.gamma0, rows.beta1, rows.gamma1, rows.delta
     for m in range(seg.size):
         k = seg[m]
         a0, a1 = y[k], y[k + 1]
@@ -79,7 +79,7 @@ def _objective(y, dl, w):
 @njit(cache=True)
 def _constraint_curvature(lam, dl, rows, N):
     """The diagonal of sum lambda_m Hess c_m (constant in y)."""
-    seg, A, B0, G0, B1, G1, D = rows
+    seg, A, B0, B1 = rows.seg, rows.alpha, rows.beta0, rows.beta1
     dc = np.zeros(N)
     for m in range(seg.size):
         k = seg[m]
@@ -157,7 +157,7 @@ def interior_point(y0, dl, rows, w, tol, trace):
     on a default array's identity, so a default made the cache miss in every process). Returns
     (y, lam, iterations, converged)."""
     N = y0.size
-    seg = rows[0]
+    seg = rows.seg
     M = seg.size
     y = y0.copy()
     c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
@@ -287,7 +287,7 @@ def lagrangian_bound(y, lam, lo, hi, dl, w, rows):
         if pmin < 0.0:
             return -math.inf, False
     f, grad, _ = _objective(y, dl, w)
-    seg = rows[0]
+    seg = rows.seg
     M = seg.size
     c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
     _rows_eval(y, dl, rows, c, g0, g1)
@@ -304,28 +304,10 @@ def lagrangian_bound(y, lam, lo, hi, dl, w, rows):
     return L, True
 
 
-# --- the problem's rows in the stage form above --------------------------------------------
-def stage_rows(problem, near=None):
-    """(seg, alpha, beta0, gamma0, beta1, gamma1, delta), flat, of every segment k < N-1 (module
-    docstring): the collocation rows of point k, plus for the interpolation scheme the far-end
-    rows (the coefficients of segment k at s_{k+1}, DiscreteProblem.rows(side="behind"));
-    near: problem.rows() when the caller has it."""
-    A, B, G, D = (near or problem.rows())[:4]
-    A, B, G, D = (z[:-1] for z in (A, B, G, D))
-    Z = np.zeros_like(A)
-    parts = [(A, B, G, Z, Z, D)]
-    if problem.interpolation:
-        Ab, Bb, Gb, Db, _ = problem.rows(side="behind")
-        parts.append((Ab[1:], Z, Z, Bb[1:], Gb[1:], Db[1:]))
-    N1 = A.shape[0]
-    cols = [np.concatenate([p[i] for p in parts], axis=1) for i in range(6)]
-    seg = np.repeat(np.arange(N1), cols[0].shape[1])
-    return (seg,) + tuple(np.ascontiguousarray(c.ravel()) for c in cols)
-
-
+# --- the problem's rows in the stage form above (constraints.StageRows) ----------------------
 def max_violation(y, dl, rows):
     """The largest c_m(y) (rows are O(1)): <= 0 for a feasible profile."""
-    M = rows[0].size
+    M = rows.seg.size
     c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
     _rows_eval(np.ascontiguousarray(y, dtype=float), dl, rows, c, g0, g1)
     return float(c.max()) if M else 0.0
@@ -335,16 +317,16 @@ def near_rows(rows, dl, profiles, margin):
     """The rows within `margin` of active (c > -margin, rows are O(1)) at any of the profiles.
     Dropping the others is exact for the certificate (their multiplier is 0) as long as the final
     profile holds every row, which polish checks."""
-    M = rows[0].size
+    M = rows.seg.size
     keep = np.zeros(M, bool)
     c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
     for y in profiles:
         _rows_eval(np.ascontiguousarray(y, dtype=float), dl, rows, c, g0, g1)
         keep |= c > -margin
-    return tuple(np.ascontiguousarray(z[keep]) for z in rows)
+    return rows._make(np.ascontiguousarray(z[keep]) for z in rows)
 
 
-def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6, near=None):
+def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6):
     """Interior point from sd_start on the rows near active (near_rows; while the result
     violates a dropped row, again with the rows near active at that result too), and the
     certificate on the box [lo, hi] (lo = 0 by default). Returns dict(sd, T, converged,
@@ -352,7 +334,7 @@ def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6, near=None):
     box_bound: T of the box's top, the loose bound every feasible profile respects)."""
     s = problem.s
     dl = np.diff(s)
-    rows = stage_rows(problem, near)
+    rows = problem.constraints.stages()
     y0 = np.ascontiguousarray(sd_start, dtype=float)
     w = (problem.N - 1) / execution_time(s, y0)
     profiles = [y0]

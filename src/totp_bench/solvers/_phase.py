@@ -12,6 +12,22 @@ from numba import njit
 from ..problem.bounds import SEARCH_RTOL, illinois_point, illinois_update, segment_bounds, stop_ok
 
 BISECT = 60      # steps of a bracketing search (bisection, or Illinois regula falsi) at most
+_FORWARD_FAIL = {1: "the maximum deceleration cannot follow the braking curve (greedy condition fails)",
+                 2: "the forward pass reaches an infeasible state", 3: "the profile would stand still"}
+
+
+def ni_passes(s, mvc, args):
+    """NI-like's passes (ni_like.py): the backward envelope from the end and the MVC, then the
+    forward pass under it. Returns (x, B, why): x = sd^2 of the profile, B the envelope, why ""
+    on success, else where and why a pass failed (a failure of the method, not a proof: the
+    bisection assumes interval-shaped sets)."""
+    B, kb = backward_envelope(s, mvc, args)
+    if kb >= 0:
+        return None, B, f"no state found that can brake towards the end at s = {s[kb]:.6f}"
+    x, kf, kind = forward_under(s, B, args)
+    if kf >= 0:
+        return x, B, f"{_FORWARD_FAIL[kind]} at s = {s[kf]:.6f}"
+    return x, B, ""
 
 
 @njit(cache=True)
@@ -21,7 +37,7 @@ def max_x_reaching(k, dk, target, xmax, args):
     Bisection assumes that set is an interval [0, x*] (x + 2 dk u_lo nondecreasing, the greedy
     condition). Returns -1 if even x = 0 fails. Under interpolation a target of rest (0) is
     tested exactly (bounds.stop_ok)."""
-    if target <= 0.0 and args[11]:
+    if target <= 0.0 and args.interpolation:
         return _max_x_stopping(k, dk, xmax, args)
     lo, hi = segment_bounds(k, math.sqrt(xmax), dk, args, 1)
     if lo <= hi and xmax + 2.0 * dk * lo <= target:
@@ -29,7 +45,7 @@ def max_x_reaching(k, dk, target, xmax, args):
     lo, hi = segment_bounds(k, 0.0, dk, args, 1)
     if lo > hi or 2.0 * dk * lo > target:
         return -1.0
-    if not args[11]:
+    if not args.interpolation:
         # collocation: bisection between a = 0 (lands low enough) and b = xmax (does not); where the
         # set is not an interval (the greedy condition fails) it finds the crossing it always found
         a = 0.0

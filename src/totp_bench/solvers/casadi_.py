@@ -5,7 +5,7 @@ a_k = u_k (N-1). Minimise sum_k 2 Delta_k / (y_k + y_{k+1}) subject to
     y_{k+1}^2 - y_k^2 = 2 Delta_k a_k          (eq. 17)
     alpha a_seg + beta y_pt^2 + gamma y_pt + delta <= 0   for every row block, every row exactly
     0 <= y_k <= sd_vel_k,  y_0 = y_{N-1} = 0
-with the shared rows of _rows.Rows (each motor-curve segment its own smooth row, no min/abs). A row
+with the shared rows of problem/row_blocks.Rows (each motor-curve segment its own smooth row, no min/abs). A row
 block uses the acceleration of segment seg and the state of point pt: collocation seg = pt = k,
 k = 0..N-2; interpolation adds the far ends, seg = k with pt = k+1 and the rows of point k+1 from
 the piece behind it (socp.py, problem.py). IPOPT: exact Hessian, MUMPS, mu_strategy adaptive,
@@ -34,9 +34,11 @@ import numpy as np
 
 from ..caches import Cache
 from ..errors import ProblemError
-from ._rows import Rows, make_feasible, row_blocks
+from ..problem.constraints import block_index
+from ..problem.row_blocks import Rows
+from ._certificate import load_proof, proven
+from ._rows import make_feasible
 from .base import Capabilities, Settings, Solution, Solver, failed, register, solver_class
-from .reachability import load_proof, proven
 
 WARM_STARTS = ("scp", "socp", "none")
 IPOPT_STATUS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "feasible"}
@@ -68,10 +70,10 @@ def _selection(idx, n: int) -> ca.DM:
 
 def build_nlp(N: int, R: int, options: dict, scheme: str = "collocation"):
     """The IPOPT solver of the NLP for N points, R rows per block and the blocks (seg, pt) of the
-    scheme (_rows.row_blocks, M of them); parameters
+    scheme (constraints.block_index, M of them); parameters
     p = [vec(alpha); vec(beta); vec(gamma); vec(delta); Delta] (column-major M x R)."""
     K = N - 1
-    seg, pt = row_blocks(N, scheme)
+    seg, pt = block_index(N, scheme)
     M = len(seg)
     y = ca.MX.sym("y", N)
     a = ca.MX.sym("a", K)
@@ -96,11 +98,11 @@ def nlp_solver(N: int, R: int, options: dict, scheme: str = "collocation"):
 
 def nlp_data(rows: Rows) -> dict:
     """Parameters, bounds of x = [y; a] and of g = [equalities; rows] for one problem (the rows'
-    blocks must be those of _rows.row_blocks for their scheme, as Rows.from_problem makes them)."""
+    blocks must be those of constraints.block_index for their scheme, as ConstraintRows.blocks makes them)."""
     M, R = rows.shape
     N = rows.N
     K = N - 1
-    seg, pt = row_blocks(N, rows.scheme)
+    seg, pt = block_index(N, rows.scheme)
     if not (np.array_equal(rows.seg, seg) and np.array_equal(rows.pt, pt)):
         raise ValueError(f"the row blocks are not those of the {rows.scheme} scheme the NLP graph is built for")
     p = np.concatenate([m.ravel(order="F") for m in (rows.alpha, rows.beta, rows.gamma, rows.delta)]
@@ -150,7 +152,7 @@ class Casadi(Solver):
             warm.reason = f"{st.warm_start} warm start: {warm.reason}"
             return warm
         try:
-            rows = Rows.from_problem(problem)
+            rows = problem.constraints.blocks
         except ProblemError as exc:
             return failed(self.name, problem, "failed", str(exc))
         solver, cached = nlp_solver(problem.N, rows.shape[1], _ipopt_options(st), rows.scheme)
@@ -172,7 +174,7 @@ class Casadi(Solver):
         """IPOPT from the given profile; None when the result is not a usable, feasible point."""
         t_start = time.perf_counter()
         try:
-            rows = Rows.from_problem(problem)
+            rows = problem.constraints.blocks
         except ProblemError:
             return None
         s_w, sd_w = (np.asarray(a, float) for a in warm)

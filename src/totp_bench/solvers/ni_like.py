@@ -19,11 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._phase import backward_envelope, forward_under
+from ._phase import ni_passes
 from .base import Capabilities, Settings, Solution, Solver, failed, register
-
-_FORWARD_FAIL = {1: "the maximum deceleration cannot follow the braking curve (greedy condition fails)",
-                 2: "the forward pass reaches an infeasible state", 3: "the profile would stand still"}
 
 
 @dataclass
@@ -40,18 +37,12 @@ class NILike(Solver):
 
     def _solve(self, problem) -> Solution:
         t0 = time.perf_counter()
-        args = problem.kernel_args
         mvc = problem.mvc   # computed by the template's check of rest (Solver.solve), in build_time
         t1 = time.perf_counter()
-        B, kb = backward_envelope(problem.s, mvc, args)
-        if kb >= 0:  # the bisection assumes interval-shaped sets: a failure of the method, not a proof
-            return failed(self.name, problem, "failed", f"no state found that can brake towards the end at s = {problem.s[kb]:.6f}",
-                          build_time=t1 - t0, solve_time=time.perf_counter() - t1)
-        x, kf, kind = forward_under(problem.s, B, args)
+        x, B, why = ni_passes(problem.s, mvc, problem.kernel_args)
         t2 = time.perf_counter()
-        if kf >= 0:  # only a point infeasible at rest (above) proves the problem infeasible
-            return failed(self.name, problem, "failed", f"{_FORWARD_FAIL[kind]} at s = {problem.s[kf]:.6f}",
-                          build_time=t1 - t0, solve_time=t2 - t1)
+        if why:  # only a point infeasible at rest (the template's check) proves the problem infeasible
+            return failed(self.name, problem, "failed", why, build_time=t1 - t0, solve_time=t2 - t1)
         # "feasible", not "optimal": the greedy passes are optimal only where x + 2 Delta u_hi(x) is
         # nondecreasing, which NI-like does not check (reachability does)
         return Solution(self.name, problem.s.copy(), np.sqrt(x), "feasible", build_time=t1 - t0, solve_time=t2 - t1,

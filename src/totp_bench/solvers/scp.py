@@ -28,11 +28,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..problem.profile import execution_time
-from ._convex import SOLVED, clarabel_options, convex_model
-from ._rows import Rows, make_feasible, tangent_bound
+from ..problem.row_blocks import Rows
+from ._certificate import load_proof, proven
+from ._convex import APPROXIMATIONS, SOLVED, clarabel_options, convex_model, socp_solution
+from ._rows import make_feasible, tangent_bound
 from .base import Capabilities, Settings, Solution, Solver, register
-from .reachability import load_proof, proven
-from .socp import APPROXIMATIONS, SOCP, SOCPSettings
 
 
 @dataclass
@@ -80,15 +80,14 @@ class SCP(Solver):
 
     def _solve(self, problem) -> Solution:
         st = self.settings
-        start = SOCP(SOCPSettings(approximation=st.start_approximation, tangent_floor=st.tangent_floor,
-                                  clarabel_tol=st.clarabel_tol, clarabel_max_iter=st.clarabel_max_iter,
-                                  feas_tol=st.feas_tol)).solve(problem)
+        start = socp_solution("socp", problem, st.start_approximation, st.tangent_floor, clarabel_options(st),
+                              st.feas_tol)
         if not start.ok:
             start.solver = self.name
             start.reason = f"socp start: {start.reason}"
             return start
         t_start = time.perf_counter()
-        rows = Rows.from_problem(problem)
+        rows = problem.constraints.blocks
         run = Run(Iterate(start.sd, execution_time(problem.s, start.sd)), start.extras["clarabel_status"])
         convex = not rows.approximated.any()       # the SOCP start solved the exact problem
         if convex:

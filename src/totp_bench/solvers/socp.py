@@ -18,7 +18,7 @@ At k = 0 the term is exact (b_0 = 0 is fixed, so t0 = t1 = 0), and so at k = N-1
 there it is dropped for gamma < 0 as well (the cone tolerance lets c reach ~1e-4 at b = 0).
 
 Interpolation scheme (problem.py): the rows of point k+1, with the coefficients of the piece behind
-it (problem.rows(side="behind")), are imposed as well at the far end of segment k, in the same
+it (constraints.point_rows("behind")), are imposed as well at the far end of segment k, in the same
 variables: alpha u_k + beta b_{k+1} + gamma sqrt(b_{k+1}) + delta <= 0, k = 0..N-2. Each block of
 rows (`Rows`) names the segment whose u it uses (`seg`) and the point whose state it uses (`pt`):
 collocation has the N-1 blocks seg = pt = k, interpolation adds the N-1 blocks seg = k, pt = k+1.
@@ -35,19 +35,13 @@ repeated solves and every SCP iteration (solvers/scp.py) only update (t0, t1).
 The returned profile is recomputed from b (T from sqrt(max(b, 0))), and checked against the exact
 rows; a profile that violates them by more than `feas_tol` because of the solver tolerance is
 shrunk, x -> (1 - eps) x (see `make_feasible`). The rows and that check are solvers/_rows.py, the
-compiled program solvers/_convex.py: both shared with solvers/scp.py (and the rows with casadi)."""
+compiled program and the solve itself (socp_solution) solvers/_convex.py: both shared with
+solvers/scp.py (and the rows with casadi)."""
 
-import time
 from dataclasses import dataclass
 
-import numpy as np
-
-from ..errors import ProblemError
-from ._convex import INFEASIBLE, SOLVED, ConvexResult, clarabel_options, convex_model
-from ._rows import Rows, locate_infeasibility, make_feasible, tangent_bound
-from .base import Capabilities, Settings, Solution, Solver, failed, register
-
-APPROXIMATIONS = ("mvc-tangent", "velocity-limit")
+from ._convex import APPROXIMATIONS, clarabel_options, socp_solution
+from .base import Capabilities, Settings, Solution, Solver, register
 
 
 # --- the solver -----------------------------------------------------------------------------
@@ -72,54 +66,4 @@ class SOCP(Solver):
 
     def _solve(self, problem) -> Solution:
         st = self.settings
-        t_start = time.perf_counter()
-        try:
-            rows = Rows.from_problem(problem)
-        except ProblemError as exc:
-            return failed(self.name, problem, "failed", str(exc))
-        model, cached = convex_model(rows)
-        build_time = time.perf_counter() - t_start
-        t0, t1 = self.upper_bound(problem, rows)
-        res = model.solve(t0, t1, clarabel_options(st))
-        exact = not rows.approximated.any()
-        extras = {"clarabel_status": res.status, "clarabel_iterations": res.iterations, "compiled_from_cache": cached,
-                  "approximation": "none (all rows convex)" if exact else st.approximation}
-        sol = profile_solution(self.name, problem, rows, res, st.feas_tol, exact, build_time, extras)
-        sol.solve_time = time.perf_counter() - t_start - build_time
-        return sol
-
-    def upper_bound(self, problem, rows: Rows):
-        """(t0, t1) per row block of the chosen conservative bound sqrt(b_pt) <= t0 + t1 b_pt."""
-        if self.settings.approximation == "velocity-limit":
-            t0 = rows.sd_max[rows.pt].copy()
-            t0[rows.fixed] = 0.0
-            return t0, np.zeros_like(t0)
-        floor = self.settings.tangent_floor * float(np.max(rows.sd_max)) ** 2
-        return tangent_bound(np.maximum(problem.mvc, 0.0) ** 2, floor, rows.pt)
-
-
-def profile_solution(name, problem, rows, res: ConvexResult, feas_tol, exact, build_time, extras) -> Solution:
-    """The Solution of one convex solve: status from Clarabel's raw status and the exact-row
-    check of the cleaned profile (a stalled solve whose point holds the rows is 'feasible')."""
-    if res.status in INFEASIBLE:
-        where = locate_infeasibility(problem)
-        if exact:  # the convex program is the problem itself: Clarabel's certificate is the proof
-            return failed(name, problem, "infeasible", f"Clarabel: {res.status}" + (f"; NI-like: {where}" if where else ""),
-                          build_time=build_time, extras=extras)
-        if where is not None:
-            return failed(name, problem, "failed", f"Clarabel: {res.status} for the conservative approximation; "
-                          f"NI-like fails too: {where}", build_time=build_time, extras=extras)
-        return failed(name, problem, "failed", f"Clarabel: {res.status} for the conservative approximation, "
-                      "although the exact problem is feasible (NI-like finds a profile)", build_time=build_time,
-                      extras=extras)
-    if res.b is None:
-        return failed(name, problem, "failed", f"Clarabel returned no point ({res.status})", build_time=build_time,
-                      extras=extras)
-    rep = make_feasible(rows, np.sqrt(np.maximum(res.b, 0.0)), feas_tol)
-    extras.update(max_row_violation=rep.violation, shrink=rep.shrink)
-    if rep.sd is None:
-        return failed(name, problem, "failed", f"Clarabel {res.status}: the profile violates row {rep.row} at "
-                      f"s = {problem.s[rep.k]:.6f} by {rep.violation:.2e} (relative), even after shrinking",
-                      build_time=build_time, extras=extras)
-    status = "optimal" if (res.status == SOLVED and exact) else "feasible"
-    return Solution(name, problem.s.copy(), rep.sd, status, build_time=build_time, exact=exact, extras=extras)
+        return socp_solution(self.name, problem, st.approximation, st.tangent_floor, clarabel_options(st), st.feas_tol)

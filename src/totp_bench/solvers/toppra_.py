@@ -24,11 +24,12 @@ multiply it by sd^2, not sd).
 
 Schemes. Collocation: the rows of point i in (u_i, x_i). Interpolation: stage i also carries the
 rows of point i+1 in (u_i, x_i) via x_{i+1} = x_i + 2 Delta_i u_i (a' = a_{i+1} + 2 Delta_i b_{i+1},
-b' = b_{i+1}, c' = c_{i+1}), with the coefficients of the piece behind i+1 (rows(side="behind")).
+b' = b_{i+1}, c' = c_{i+1}), with the coefficients of the piece behind i+1 (constraints.point_rows("behind")).
 When these equal the ahead rows at every point (no junction on the grid), toppra's own
 DiscretizationType.Interpolation is used (canlinear_colloc_to_interpolate); otherwise the far rows
-are built here from the behind rows and stacked with the near rows as one Collocation-type
-constraint (`stacked_rows`; toppra's own would use the ahead q'' at a junction). The affine
+are the behind rows written in stage i's variables and stacked with the near rows as one
+Collocation-type constraint (constraints.ConstraintRows.far_in_stage; toppra's own would use the
+ahead q'' at a junction). The affine
 approximation is applied to the far rows at the far point's state x_{i+1} before the transformation
 (chord with X_{i+1}, valid by x_{i+1} <= X_{i+1} at stage i+1; re-tangent passes at x*_{i+1}), so
 every accepted profile holds the true rows at both ends. The x-bound and JointVelocityConstraint
@@ -47,7 +48,7 @@ from ..errors import ProblemError
 from ..problem.problem import violated_at_rest
 from ..problem.profile import execution_time
 from .base import Capabilities, Settings, Solution, Solver, failed, register
-from .reachability import load_proof, proven
+from ._certificate import load_proof, proven
 
 APPROXIMATIONS = ("mvc-tangent", "velocity-bound")
 X_FLOOR = 1e-12        # floor of X_k and x* where the MVC is 0 (any x* > 0 gives a valid bound)
@@ -105,38 +106,17 @@ class RowConstraint(LinearConstraint):
         return a, b, c, F, g, None, self.xbound
 
 
-def far_rows(a, b, c, s):
-    """The rows of gridpoint i+1, (a, b, c) per point, written in stage i's (u_i, x_i) through
-    x_{i+1} = x_i + 2 Delta_i u_i (toppra's transformation); the last row is left as given."""
-    d = np.diff(s)[:, None]
-    af, bf, cf = a.copy(), b.copy(), c.copy()
-    af[:-1] = a[1:] + 2.0 * d * b[1:]
-    bf[:-1], cf[:-1] = b[1:], c[1:]
-    return af, bf, cf
-
-
-def stacked_rows(near, behind, s):
-    """(a, b, c) of the interpolation scheme as one collocation-type constraint: stage i's near
-    rows (point i, ahead) next to the far rows (point i+1, behind) in (u_i, x_i)."""
-    far = far_rows(*behind, s)
-    out = []
-    for n, f in zip(near, far):
-        f = f.copy()
-        f[-1] = n[-1]   # the last gridpoint: its near rows, as toppra (stage N has no u)
-        out.append(np.concatenate([n, f], axis=1))
-    return tuple(out)
-
-
 def scheme_rows(problem, rows, behind, approximation, x_star=None):
     """(a, b, c, xbound, interpolate) for RowConstraint under the problem's scheme (module
-    docstring); behind = problem.rows(side="behind") or None under collocation."""
+    docstring): rows, behind = the problem's point rows ahead and behind each point
+    (constraints.point_rows), behind None under collocation."""
     a, b, c, xbound = affine_rows(rows, problem, approximation, x_star)
     if behind is None:
         return a, b, c, xbound, False
     ab, bb, cb, _ = affine_rows(behind, problem, approximation, x_star)
     if np.array_equal(ab, a) and np.array_equal(bb, b) and np.array_equal(cb, c):
         return a, b, c, xbound, True   # no junction: toppra's own interpolation
-    return (*stacked_rows((a, b, c), (ab, bb, cb), problem.s), xbound, False)
+    return (*problem.constraints.far_in_stage((a, b, c), (ab, bb, cb)), xbound, False)
 
 
 def affine_rows(rows, problem, approximation, x_star=None):
@@ -231,8 +211,8 @@ class Toppra(Solver):
         st = self.settings
         t0 = time.perf_counter()
         try:
-            rows = problem.rows(include_velocity=False)
-            behind = problem.rows(include_velocity=False, side="behind") if problem.interpolation else None
+            rows = problem.constraints.point_rows("ahead", speed=False)
+            behind = problem.constraints.point_rows("behind", speed=False) if problem.interpolation else None
             note = describe_approximation(rows, st.approximation, st.passes)
             first = scheme_rows(problem, rows, behind, st.approximation)
         except ProblemError as exc:
