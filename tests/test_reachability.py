@@ -139,12 +139,12 @@ def test_both_ends_of_the_controllable_set():
     beta = np.zeros((4, 3))
     delta = np.tile([-10.0, -10.0, -1.0], (4, 1))
     beta[1, 2], delta[1, 2] = -1.0, 0.3                  # 0.3 - x <= 0 at point 1
-    tables = R.split_rows(alpha, beta, np.zeros_like(beta), delta)
-    lo, hi, k, code = R.controllable_sets(s, np.full(4, 100.0), *tables, 1e-12, 50)
+    tables = R.row_tables((alpha, beta, np.zeros_like(beta), delta))
+    lo, hi, k, code = R.controllable_sets(s, np.full(4, 100.0), tables, 1e-12, 50)
     assert k == -1 and code == R.OK
     np.testing.assert_allclose(lo**2, [0.1, 0.3, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(hi**2, [0.6, 0.4, 0.2, 0.0], atol=1e-12)
-    _, kf, code, _, _ = R.greedy_forward(s, lo, hi, *tables, 1e-12, one_joint("constant").kernel_args)
+    _, kf, code, _, _ = R.greedy_forward(s, lo, hi, tables, 1e-12, one_joint("constant").kernel_args)
     assert kf == 0 and code == R.START
 
 

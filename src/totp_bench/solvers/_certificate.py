@@ -13,7 +13,7 @@ from numba import njit
 
 from ..problem.bounds import accel_bounds, far_accel_bounds
 from ..problem.profile import execution_time
-from ._controllable import _in_kernel, controllable_sets, split_rows, upper_profile
+from ._controllable import _in_kernel, controllable_sets, row_tables, upper_profile
 from ._kkt import polish
 from .base import Solution
 
@@ -41,11 +41,11 @@ def certified_bound(problem, sd):
     point started at the feasible profile sd and the Lagrangian certificate of _kkt on the box
     [lo, U] of the collocation rows (which every profile of either scheme satisfies). Returns
     dict(T_lower_bound (nan without a certificate), sd, T, converged, convex) as _kkt.polish."""
-    tables = split_rows(*problem.constraints.point_rows()[:4])
-    klo, khi, kb, _ = controllable_sets(problem.s, problem.sd_velocity_limit, *tables, 1e-10, 200)
+    tables = row_tables(problem.constraints.point_rows())
+    klo, khi, kb, _ = controllable_sets(problem.s, problem.sd_velocity_limit, tables, 1e-10, 200)
     if kb >= 0:
         return dict(T_lower_bound=float("nan"), converged=False, convex=False)
-    hi = upper_profile(problem.s, klo, khi, tables[0], tables[1])
+    hi = upper_profile(problem.s, klo, khi, tables)
     lo = klo if not problem.interpolation else None
     return polish(problem, sd, hi, lo)
 

@@ -10,6 +10,7 @@ Interpolation: the same sets on the segment intervals of bounds.segment_bounds
 (controllable_sets_segments, greedy_segments)."""
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -81,6 +82,23 @@ def _root_above(a, b, c, y):
 
 
 # --- the rows as quadratics in y ---------------------------------------------------------
+class RowTables(NamedTuple):
+    """The rows of every point split by the sign of alpha (split_rows): upper u-bounds P, lower
+    u-bounds Q as (c2, c1, c0) of u = c2 y^2 + c1 y + c0, state rows S as (beta, gamma, delta);
+    (N, R, 3) each, with the count per point."""
+    up: np.ndarray
+    nup: np.ndarray
+    lo: np.ndarray
+    nlo: np.ndarray
+    st: np.ndarray
+    nst: np.ndarray
+
+
+def row_tables(point_rows) -> RowTables:
+    """RowTables of the point rows (alpha, beta, gamma, delta, ...) of constraints.point_rows."""
+    return RowTables(*split_rows(*point_rows[:4]))
+
+
 @njit(cache=True)
 def split_rows(alpha, beta, gamma, delta):
     """Per point: upper u-bounds P (alpha > 0), lower u-bounds Q (alpha < 0) as (c2, c1, c0) of
@@ -203,9 +221,10 @@ def _set_ends(k, ybar, dk, xlo, xhi, last, up, nup, lo, nlo, st, nst, tol, max_w
 
 
 @njit(cache=True)
-def controllable_sets(s, ybar, up, nup, lo, nlo, st, nst, tol, max_walk):
+def controllable_sets(s, ybar, tables, tol, max_walk):
     """K_k = [lo_k, hi_k] (in sd) backwards from K_{N-1} = {0} (rest at the end).
     Returns (lo, hi, k_fail, code); k_fail = -1 on success."""
+    up, nup, lo, nlo, st, nst = tables.up, tables.nup, tables.lo, tables.nlo, tables.st, tables.nst
     N = s.size
     klo = np.zeros(N)
     khi = np.zeros(N)
@@ -287,12 +306,13 @@ def _greedy_ok(k, y, ylo, ip, dk, up, nup, tol):
 
 
 @njit(cache=True)
-def greedy_forward(s, klo, khi, up, nup, lo, nlo, st, nst, tol, kargs):
+def greedy_forward(s, klo, khi, tables, tol, kargs):
     """Greedy pass from rest: x_{k+1} = min(hi_{k+1}^2, x_k + 2 Delta_k u_hi). Returns (sd, k_fail,
     code, capped, unproven): code START (0 not in K_0), OUTSIDE (the step leaves K_{k+1}: the set
     is not an interval there) or KERNEL (rows and kernel disagree) stop the pass; unproven[k] marks
     the uncapped steps whose optimality condition fails (the pass goes on: the profile stays
     feasible, only its optimality is no longer proven)."""
+    up, nup, lo, nlo, st, nst = tables.up, tables.nup, tables.lo, tables.nlo, tables.st, tables.nst
     N = s.size
     y = np.zeros(N)
     capped = np.zeros(N - 1, np.bool_)
@@ -325,9 +345,10 @@ def greedy_forward(s, klo, khi, up, nup, lo, nlo, st, nst, tol, kargs):
 
 
 @njit(cache=True)
-def upper_profile(s, klo, khi, up, nup):
+def upper_profile(s, klo, khi, tables):
     """A pointwise upper bound on every feasible profile, so T(bound) <= T_opt:
     U_{k+1} = min(hi_{k+1}, sqrt(min_p max_{[lo_k, U_k]} (y^2 + 2 Delta_k P_p(y)))), U_0 = 0."""
+    up, nup = tables.up, tables.nup
     N = s.size
     U = np.zeros(N)
     for k in range(N - 1):

@@ -108,7 +108,7 @@ class Solver(ABC):
     def warm_up(self, problem) -> None:
         """Load the compiled code of every path a timed solve takes (numba's disk cache), on a
         small problem (evaluation/run.warm_up): one solve, unless a solver's timed solve reaches
-        code a small solve does not (the proof of reachability.proven, say), which it then loads
+        code a small solve does not (the proof of _certificate.proven, say), which it then loads
         too."""
         self.solve(problem)
 

@@ -20,7 +20,7 @@ R = 24; this one 0.1 s, and IPOPT's iterations cost the same).
 Start: the `scp` (default) or `socp` solution (each with its default settings), or a cold guess
 y = mvc / 2 ("none"). IPOPT's
 return status is kept in extras["ipopt_status"]: "Solve_Succeeded" is a local optimum, which stays
-"optimal" only when its T is within 1e-7 of the certified lower bound (reachability.proven: the
+"optimal" only when its T is within 1e-7 of the certified lower bound (_certificate.proven: the
 interior point and Lagrangian certificate of _kkt.py), else "feasible" with the gap;
 "Solved_To_Acceptable_Level" gives "feasible" (never "optimal"). The result is cleaned
 and re-checked against the exact rows (_rows.make_feasible); if it violates them beyond `feas_tol`,

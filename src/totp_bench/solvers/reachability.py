@@ -64,7 +64,7 @@ from ..errors import ProblemError
 from ..problem.profile import execution_time
 from ._certificate import certified_bound, load_proof, verify_steps
 from ._controllable import (EMPTY, KERNEL, NO_CONVERGENCE, OUTSIDE, START, controllable_sets,
-                            controllable_sets_segments, greedy_forward, greedy_segments, split_rows, upper_profile)
+                            controllable_sets_segments, greedy_forward, greedy_segments, row_tables, upper_profile)
 from ._kkt import polish
 from .base import Capabilities, Settings, Solution, Solver, failed, register
 
@@ -111,15 +111,15 @@ class Reachability(Solver):
         if problem.interpolation:
             return self._solve_segments(problem, t0)
         try:
-            tables = split_rows(*problem.constraints.point_rows()[:4])
+            tables = row_tables(problem.constraints.point_rows())
         except ProblemError as exc:
             return failed(self.name, problem, "failed", str(exc))
         t1 = time.perf_counter()
         tol, walk = float(self.settings.tol), int(self.settings.max_walk)
-        klo, khi, kb, code = controllable_sets(problem.s, ybar, *tables, tol, walk)
+        klo, khi, kb, code = controllable_sets(problem.s, ybar, tables, tol, walk)
         if kb >= 0:
             return self._backward_failure(problem, kb, code, t1 - t0, time.perf_counter() - t1)
-        sd, kf, code, capped, unproven = greedy_forward(problem.s, klo, khi, *tables, tol, problem.kernel_args)
+        sd, kf, code, capped, unproven = greedy_forward(problem.s, klo, khi, tables, tol, problem.kernel_args)
         times = dict(build_time=t1 - t0, solve_time=time.perf_counter() - t1)
         bad = self._forward_failure(problem, sd, kf, code, times)
         if bad is not None:
@@ -128,7 +128,7 @@ class Reachability(Solver):
                   "unproven_s": problem.s[:-1][unproven]}
         if not unproven.any():
             return Solution(self.name, problem.s.copy(), sd, "optimal", exact=True, extras=extras, **times)
-        hi = upper_profile(problem.s, klo, khi, tables[0], tables[1])
+        hi = upper_profile(problem.s, klo, khi, tables)
         sol = self._exact(problem, sd, lambda: polish(problem, sd, hi, klo), extras, times)
         return sol if sol is not None else self._unproven(problem, sd, execution_time(problem.s, hi), extras, times)
 
