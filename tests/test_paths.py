@@ -10,7 +10,7 @@ from totp_bench.errors import PathError
 from totp_bench.locations import package_data
 from totp_bench.model import list_robots, load_robot
 from totp_bench.model.geometry import Polyline, Stadium
-from totp_bench.model.path import load_path
+from totp_bench.model.path_file import load_path
 from conftest import DATA
 
 DOWN = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]  # the reference arm's flange pointing down

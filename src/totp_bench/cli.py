@@ -14,6 +14,7 @@ from . import cli_checks
 from .errors import TotpError, one_line
 from .locations import RESULTS, default_results
 from .model.robot import FRICTION_MODES, TORQUE_MODES
+from .problem.scheme import SCHEMES, scheme_problem
 
 EXIT_USAGE = 2
 
@@ -58,13 +59,13 @@ def add_executability_args(p, sweep=False):
 def executability_from_args(args):
     """(schemes, certify, rate, max_rounds) validated."""
     import math
-    from .problem.problem import SCHEMES
     schemes = _csv_list(args.scheme)
     if not schemes:
-        raise TotpError("--scheme: give collocation or interpolation")
+        raise TotpError(f"--scheme: give {' or '.join(SCHEMES)}")
     for sc in schemes:
-        if sc not in SCHEMES:
-            raise TotpError(f"--scheme {sc!r}: use one of {', '.join(SCHEMES)}")
+        bad = scheme_problem(sc, "--scheme")
+        if bad:
+            raise TotpError(bad)
     if args.certify is not None and not (math.isfinite(args.certify) and args.certify > 0):
         raise TotpError(f"--certify {args.certify}: the tolerance must be a positive percentage")
     cli_checks.check_rate(args.rate)
@@ -106,14 +107,6 @@ def solver_overrides(args, name):
     return ov
 
 
-def grid_size_check(solver, problem):
-    """A grid solver's N x (M + 1) within solvers.settings.MAX_GRID_CELLS (the memory it costs)."""
-    from .solvers.settings import grid_size_problem
-    bad = grid_size_problem(problem.N, getattr(solver.settings, "levels", None)) if solver.capabilities.grid else ""
-    if bad:
-        raise TotpError(bad)
-
-
 def cmd_run(args):
     from .evaluation.run import run
     from .problem.scenario import build
@@ -130,7 +123,7 @@ def cmd_run(args):
     scenario = scenario_from_args(args)
     solver = make_solver(args.solver, solver_overrides(args, args.solver))
     problem = build(scenario)
-    grid_size_check(solver, problem)
+    cli_checks.check_grid_size(solver, problem)
     from .reports.progress import RunProgress, loading_line
     progress = None if args.no_progress else RunProgress(solver.name, sys.stderr)
     loading = None if args.no_progress else (lambda name: loading_line(name, sys.stderr))
@@ -148,59 +141,36 @@ def cmd_run(args):
 
 
 def cmd_solvers(args):
-    from .solvers import REGISTRY, UNAVAILABLE
-    print(f"{'solver':<14} {'viscous':<8} {'speed-dep':<10} {'grid':<5} summary")
-    for name in sorted(REGISTRY):
-        cls = REGISTRY[name]
-        c = cls.capabilities
-        yn = lambda b: "yes" if b else "no"  # noqa: E731
-        print(f"{name:<14} {yn(c.viscous_friction):<8} {yn(c.speed_dependent_torque):<10} {yn(c.grid):<5} {cls.summary}")
-    for name in sorted(UNAVAILABLE):
-        print(f"{name:<14} UNAVAILABLE: {UNAVAILABLE[name]}")
+    from .reports.listings import solver_lines
+    for line in solver_lines():
+        print(line)
     return 0
 
 
 def cmd_settings(args):
+    from .reports.listings import settings_text
     from .solvers import solver_class
-    from .solvers.settings import make_settings, settings_file, template
+    from .solvers.settings import make_settings
     solver_class(args.solver)   # unknown or unavailable: one line
     cli_checks.check_settings_files([args.solver])
     make_settings(args.solver)  # a broken settings file of the user's: one line, not printed as in use
-    print(template(args.solver), end="")
-    user = settings_file(args.solver)
-    if user is not None:
-        print(f"# in use over these defaults: {user}")
+    print(settings_text(args.solver), end="")
     return 0
 
 
 def cmd_robots(args):
-    from .locations import describe
-    from .model.robot_file import list_robots, load_robot
+    from .reports.listings import robot_lines
     broken = 0
-    for name in list_robots():
-        try:
-            r = load_robot(name)
-        except TotpError as exc:  # list the others; say what is wrong with this one
-            print(f"{name:<14} BROKEN: {exc}")
-            broken += 1
-            continue
-        print(f"{name:<14} {r.nq} joints  {r.folder}  {r.description}")
-    print(f"(search path: {describe('robots')})")
+    for line, bad in robot_lines():
+        print(line)
+        broken += bad
     return 1 if broken else 0
 
 
 def cmd_paths(args):
-    from .locations import describe, find, names
-    from .tomlfile import load_toml
-    for name in names("paths"):
-        f = find("paths", name)
-        try:
-            table = load_toml(f, TotpError).get("path", {})
-            what = f"{table.get('type', '?')}: {table.get('name', name)}"
-        except TotpError as exc:
-            what = f"BROKEN: {exc}"
-        print(f"{name:<28} {what}  ({f})")
-    print(f"(search path: {describe('paths')})")
+    from .reports.listings import path_lines
+    for line in path_lines():
+        print(line)
     return 0
 
 
@@ -220,56 +190,27 @@ def _csv_list(text, kind=str, what="value"):
         raise TotpError(f"{what} {text!r}: expected a comma-separated list") from None
 
 
-SCHEDULER = re.compile(r"(tcp|tls|ws|wss|ucx)://[^\s:/]+:\d{1,5}")   # Dask's network protocols (not inproc)
-
-
-MAX_JOBS = 256   # --jobs: local processes at once
-
-
-def sweep_options(args):
-    """--jobs, --repeat, --timeout, --scheduler, --worker-wait checked before anything runs."""
-    import math
-    if not 1 <= args.jobs <= MAX_JOBS:
-        raise TotpError(f"--jobs {args.jobs}: must lie in [1, {MAX_JOBS}] (one process per job on this machine; "
-                        "more machines: --scheduler)")
-    if args.repeat < 1:
-        raise TotpError(f"--repeat must be >= 1, got {args.repeat}")
-    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
-        raise TotpError(f"--timeout {args.timeout}: must be a positive number of seconds")
-    if args.scheduler is not None and not SCHEDULER.fullmatch(args.scheduler):
-        raise TotpError(f"--scheduler {args.scheduler!r}: expected an address like tcp://HOST:PORT")
-    if not (math.isfinite(args.worker_wait) and args.worker_wait > 0):
-        raise TotpError(f"--worker-wait {args.worker_wait}: must be a positive number of seconds")
-
-
 def _executor(args):
     from .experiments.executors import make_executor
     return make_executor(args.jobs, args.scheduler, args.timeout, worker_wait=args.worker_wait)
 
 
 def _finish_sweep(store, title, render, quiet):
-    from .atomic import write_text
-    from .reports.figures import all_figures, job_problem
-    write_text(store.outdir / "report.md", render(store.frame))
-    try:
-        figs = all_figures(store, torque_problem=job_problem)
-    except Exception as exc:  # noqa: BLE001 - the results and report are complete; say so, no traceback
-        raise TotpError(f"{store.outdir}: results.csv and report.md written, but the figures failed "
-                        f"({type(exc).__name__}: {exc}); `totp-bench plot {store.outdir}` retries them") from exc
+    from .reports.console import sweep_line
+    from .reports.sweep_files import write_sweep_files
+    figures = write_sweep_files(store, render)
     if not quiet:
-        ok = store.frame["status"].isin(["optimal", "feasible"]).sum()
-        print(f"{title}: {len(store.frame)} runs ({ok} ok) in {store.outdir}/results.csv; "
-              f"report.md and {len(figs)} figures written")
+        print(sweep_line(title, store, figures))
     return 0
 
 
 def cmd_compare(args):
-    from .experiments.jobs import Job
+    from .experiments.compare import CompareGrid, grid_axes, split_settings
     from .experiments.sweep import run_sweep
     from .experiments.validate import validate_jobs
     from .reports.report import sweep_report
     from .solvers import REGISTRY, solver_class
-    sweep_options(args)
+    cli_checks.check_sweep_args(args)
     cli_checks.check_compare_options(args)
     names = sorted(REGISTRY) if args.solvers == "all" else _csv_list(args.solvers)
     if not names:
@@ -281,35 +222,21 @@ def cmd_compare(args):
         bad = [v for v in vals if v not in allowed]
         if bad:
             raise TotpError(f"{what} {bad[0]!r}: use one of {', '.join(allowed)}")
-    sets = _parse_sets(args.set)
-    per_solver = {}   # each --set key goes to the listed solvers that have it
-    for n in names:
-        fields = {f.name for f in dataclasses.fields(solver_class(n).Settings)}
-        per_solver[n] = tuple(sorted((k, v) for k, v in sets.items() if k in fields))
-    unused = sorted(set(sets) - {k for ov in per_solver.values() for k, _ in ov})
+    per_solver, unused = split_settings(names, _parse_sets(args.set))   # each key to the solvers that have it
     if unused:
         raise TotpError(f"--set {unused[0]}=...: no listed solver has this setting ({', '.join(names)})")
     grids = [_parse_grid(g) for g in _csv_list(args.grid)] if args.grid else None
-    points_list = [g[0] for g in grids] if grids else _csv_list(args.points, int, "--points")
-    levels_list = sorted({g[1] for g in grids}) if grids else _csv_list(args.levels, int, "--levels")
-    disc = "selective" if (args.selective or grids or args.points is None) else "uniform"
+    points = None if args.points is None else _csv_list(args.points, int, "--points")
+    levels = None if args.levels is None else _csv_list(args.levels, int, "--levels")
+    points, levels, disc = grid_axes(grids, points, levels, args.selective)
     schemes, certify, rate, max_rounds = executability_from_args(args)
-    cli_checks.check_compare_size([REGISTRY[n].capabilities.grid for n in names], schemes, torques, frictions,
-                                  points_list, levels_list, args.repeat)
+    grid = CompareGrid(solvers=tuple(names), overrides=per_solver, schemes=tuple(schemes), torques=tuple(torques),
+                       frictions=tuple(frictions), points=tuple(points), levels=tuple(levels), discretisation=disc,
+                       repeat=args.repeat, robot=args.robot, path=args.path, certify=certify, rate=rate,
+                       max_rounds=max_rounds)
+    cli_checks.check_compare_size(grid)
     cli_checks.check_settings_files(names)
-    jobs = []
-    for name in names:
-        grid_solver = REGISTRY[name].capabilities.grid
-        for scheme in schemes:
-            for torque in torques:
-                for friction in frictions:
-                    for pts in points_list:
-                        for M in (levels_list if grid_solver else [None]):
-                            for r in range(args.repeat):
-                                jobs.append(Job(name, robot=args.robot, path=args.path, torque=torque,
-                                                friction=friction, discretisation=disc, points=pts, levels=M,
-                                                seed=r, overrides=per_solver[name], tag="compare",
-                                                scheme=scheme, certify=certify, rate=rate, max_rounds=max_rounds))
+    jobs = grid.jobs()
     out = Path(args.out) if args.out else default_results() / "compare"
     validate_jobs(jobs)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
@@ -323,7 +250,7 @@ def cmd_reproduce(args):
     from .experiments.sweep import run_sweep
     from .experiments.validate import validate_jobs
     from .reports.paper_report import reproduce_report
-    sweep_options(args)
+    cli_checks.check_sweep_args(args)
     grids = tuple(_csv_list(args.levels, int, "--levels")) if args.levels else paper.GRIDS
     if not grids:
         raise TotpError(f"--levels {args.levels!r}: give at least one M")
@@ -356,19 +283,15 @@ def cmd_check(args):
 
 def cmd_plot(args):
     from .experiments.store import ResultStore
-    from .reports.figures import all_figures, job_problem
     from .locations import file_kind
+    from .reports.sweep_files import redraw_figures
     d = Path(args.results)
     if file_kind(d / "results.csv") == "missing":
         raise TotpError(f"{d}: no results.csv here (run compare or reproduce first)")
     store = ResultStore(d)    # read and checked whole: a file that is not a results file is one line
     if not len(store.frame):
         raise TotpError(f"{store.csv}: no finished run in it (a header only): nothing to plot")
-    try:
-        figs = all_figures(store, torque_problem=job_problem)
-    except Exception as exc:  # noqa: BLE001 - results a figure cannot draw: one line, no traceback
-        raise TotpError(f"{store.csv}: the figures failed ({type(exc).__name__}: {exc})") from exc
-    for f in figs:
+    for f in redraw_figures(store):
         print(f)
     return 0
 
@@ -457,7 +380,7 @@ def build_parser():
                          "(default: the header's, i.e. the run's --certify or verdict tolerance, else 0.5)")
     ck.add_argument("--rate", type=float, default=None,
                     help="controller rate of the check between grid points [Hz] (default: the header's, else 1000)")
-    ck.add_argument("--scheme", choices=["collocation", "interpolation"], default=None,
+    ck.add_argument("--scheme", choices=SCHEMES, default=None,
                     help="where the limits count as imposed: each segment's start, or both ends "
                          "(default: the header's, else collocation)")
     ck.set_defaults(func=cmd_check)

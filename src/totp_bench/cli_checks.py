@@ -1,18 +1,37 @@
 """Checks of the command line before anything runs, apart from cli.py: options that contradict
 each other (where one would silently win), empty lists, settings files with keys outside their
-[settings] table, and the bound on the check rate. Each refusal is a TotpError naming the
-options or the file (the CLI: one line on stderr, exit 2)."""
+[settings] table, the bounds on the check rate, the sweep options (--jobs, --repeat, --timeout,
+--scheduler, --worker-wait), a run's grid size and a sweep's run count. Each refusal is a
+TotpError naming the options or the file (the CLI: one line on stderr, exit 2)."""
 
 import math
+import re
 
 from .errors import TotpError
 
 MIN_RATE, MAX_RATE = 1.0, 1e6   # Hz: --rate of the check (a controller rate; 1 MHz is a 1 us period)
+SCHEDULER = re.compile(r"(tcp|tls|ws|wss|ucx)://[^\s:/]+:\d{1,5}")   # Dask's network protocols (not inproc)
+MAX_JOBS = 256   # --jobs: local processes at once
 
 
 def check_rate(rate: float):
     if not (math.isfinite(rate) and MIN_RATE <= rate <= MAX_RATE):
         raise TotpError(f"--rate {rate:g}: must be a controller rate in [{MIN_RATE:g}, {MAX_RATE:g}] Hz")
+
+
+def check_sweep_args(args):
+    """`compare` and `reproduce`: --jobs, --repeat, --timeout, --scheduler, --worker-wait."""
+    if not 1 <= args.jobs <= MAX_JOBS:
+        raise TotpError(f"--jobs {args.jobs}: must lie in [1, {MAX_JOBS}] (one process per job on this machine; "
+                        "more machines: --scheduler)")
+    if args.repeat < 1:
+        raise TotpError(f"--repeat must be >= 1, got {args.repeat}")
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise TotpError(f"--timeout {args.timeout}: must be a positive number of seconds")
+    if args.scheduler is not None and not SCHEDULER.fullmatch(args.scheduler):
+        raise TotpError(f"--scheduler {args.scheduler!r}: expected an address like tcp://HOST:PORT")
+    if not (math.isfinite(args.worker_wait) and args.worker_wait > 0):
+        raise TotpError(f"--worker-wait {args.worker_wait}: must be a positive number of seconds")
 
 
 def check_grid_options(args):
@@ -88,15 +107,22 @@ def check_settings_files(names):
             settings_table(path)
 
 
-def check_compare_size(grid_flags, schemes, torques, frictions, points_list, levels_list, repeat):
-    """The run count of a `compare` (solvers x schemes x torques x frictions x N x M of the grid
-    solvers x repeat) within experiments.validate.MAX_JOBS, before its job list is built."""
+def check_grid_size(solver, problem):
+    """`run`: a grid solver's N x (M + 1) within solvers.settings.MAX_GRID_CELLS (the memory it costs)."""
+    from .solvers.settings import grid_size_problem
+    bad = grid_size_problem(problem.N, getattr(solver.settings, "levels", None)) if solver.capabilities.grid else ""
+    if bad:
+        raise TotpError(bad)
+
+
+def check_compare_size(grid):
+    """The run count of a `compare` (experiments.compare.CompareGrid: solvers x schemes x torques x
+    frictions x N x M of the grid solvers x repeat) within experiments.validate.MAX_JOBS, before
+    its job list is built."""
     from .experiments.validate import check_job_count
-    per_point = sum(len(levels_list) if grid else 1 for grid in grid_flags)
-    count = len(schemes) * len(torques) * len(frictions) * len(points_list) * per_point * repeat
-    check_job_count(count, f"compare: {len(grid_flags)} solver(s), {len(schemes)} scheme(s), {len(torques)} torque "
-                           f"mode(s), {len(frictions)} friction mode(s), {len(points_list)} N, {len(levels_list)} M, "
-                           f"--repeat {repeat}")
+    check_job_count(grid.count(), f"compare: {len(grid.solvers)} solver(s), {len(grid.schemes)} scheme(s), "
+                                  f"{len(grid.torques)} torque mode(s), {len(grid.frictions)} friction mode(s), "
+                                  f"{len(grid.points)} N, {len(grid.levels)} M, --repeat {grid.repeat}")
 
 
 def check_reproduce_size(table, repeat, grids, points):

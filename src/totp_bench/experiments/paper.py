@@ -11,6 +11,7 @@ beside the faithful IAVRL."""
 
 import importlib.resources
 import tomllib
+from typing import NamedTuple
 
 from ..problem.scenario import PAPER_POINTS
 from .jobs import Job
@@ -18,6 +19,19 @@ from .jobs import Job
 GRIDS = (500, 1000, 1500, 2000)
 CONTINUOUS_EXTRAS = ("reachability", "toppra", "socp", "scp", "casadi")
 TABLES = ("table1", "table2", "table3", "table4")
+LEARNERS = ("iql", "iavrl")
+
+
+class Experiment(NamedTuple):
+    """What differs between the paper's two experiments."""
+    tag: str          # the jobs' tag (results.csv)
+    torque: str       # torque limits
+    priors: tuple     # the learners' prior-knowledge settings, in run order
+    tables: tuple     # the paper's tables computed from its runs
+
+
+EXPERIMENTS = (Experiment("table1", "constant", (False,), ("table1", "table2")),
+               Experiment("table3", "speed-dependent", (True, False), ("table3", "table4")))
 
 
 def published() -> dict:
@@ -41,38 +55,22 @@ def _extras(tag, torque, grids, disc, points, priors, repeat):
     return jobs
 
 
-def table1_jobs(repeat=10, grids=GRIDS, points=None, extras=True):
+def experiment_jobs(exp: Experiment, repeat=10, grids=GRIDS, points=None):
+    """The runs of one experiment: NI-like once, then on each grid NIGM and each learner with each
+    prior setting over the seeds 0..repeat-1; then our extra rows."""
     disc, n = _disc(points)
-    jobs = [Job("ni-like", torque="constant", discretisation=disc, points=n, tag="table1")]
+    jobs = [Job("ni-like", torque=exp.torque, discretisation=disc, points=n, tag=exp.tag)]
     for M in grids:
-        jobs.append(Job("nigm", torque="constant", discretisation=disc, points=n, levels=M, tag="table1"))
-        for learner in ("iql", "iavrl"):
-            for r in range(repeat):
-                jobs.append(Job(learner, torque="constant", discretisation=disc, points=n, levels=M, seed=r,
-                                overrides=(("prior", False),), tag="table1"))
-    return jobs + (_extras("table1", "constant", grids, disc, n, (False,), repeat) if extras else [])
-
-
-def table3_jobs(repeat=10, grids=GRIDS, points=None, extras=True):
-    disc, n = _disc(points)
-    jobs = [Job("ni-like", torque="speed-dependent", discretisation=disc, points=n, tag="table3")]
-    for M in grids:
-        jobs.append(Job("nigm", torque="speed-dependent", discretisation=disc, points=n, levels=M, tag="table3"))
-        for learner in ("iql", "iavrl"):
-            for prior in (True, False):
-                for r in range(repeat):
-                    jobs.append(Job(learner, torque="speed-dependent", discretisation=disc, points=n, levels=M, seed=r,
-                                    overrides=(("prior", prior),), tag="table3"))
-    return jobs + (_extras("table3", "speed-dependent", grids, disc, n, (True, False), repeat) if extras else [])
+        jobs.append(Job("nigm", torque=exp.torque, discretisation=disc, points=n, levels=M, tag=exp.tag))
+        jobs += [Job(learner, torque=exp.torque, discretisation=disc, points=n, levels=M, seed=r,
+                     overrides=(("prior", prior),), tag=exp.tag)
+                 for learner in LEARNERS for prior in exp.priors for r in range(repeat)]
+    return jobs + _extras(exp.tag, exp.torque, grids, disc, n, exp.priors, repeat)
 
 
 def jobs_for(which, repeat=10, grids=GRIDS, points=None):
     """Jobs of `reproduce WHICH` (tables 2 and 4 are computed from the runs of 1 and 3)."""
     want = set(TABLES) if which == "all" else {which}
-    jobs = []
-    if want & {"table1", "table2"}:
-        jobs += table1_jobs(repeat, grids, points)
-    if want & {"table3", "table4"}:
-        jobs += table3_jobs(repeat, grids, points)
-    return jobs
+    return [job for exp in EXPERIMENTS if want & set(exp.tables)
+            for job in experiment_jobs(exp, repeat, grids, points)]
 

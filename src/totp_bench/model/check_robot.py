@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 from tabulate import tabulate
 
-from .path import load_path
+from .path_file import load_path
 
 GRAVITY_SAMPLES = 201  # s samples along the path for the largest gravity torque
 ROUND_OFF = 1e-9       # N m: gravity torques below it are printed as 0 (round-off of pinocchio)

@@ -1,4 +1,5 @@
-"""Joint-space paths q(s), s in [0, 1], with exact q'(s) and q''(s).
+"""Joint-space paths q(s), s in [0, 1], with exact q'(s) and q''(s): the geometry and the inverse
+kinematics. Built from a path file by path_file.py (the file format).
 
 - CartesianPath: a tool path (geometry.py: a stadium, a blended polyline or a circle) tracked by
   inverse kinematics with pinocchio, staying on the branch of the seed by continuation.
@@ -22,16 +23,12 @@ the piece AHEAD (s+), the value the constraints of the segment starting there us
 `qpp_left`, the value of the piece BEHIND (s-), used by the segment arriving there."""
 
 from abc import ABC, abstractmethod
-from pathlib import Path as FsPath
 
 import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
-from .. import locations
 from ..errors import PathError
-from ..tomlfile import load_toml
-from .geometry import check_keys, circle_from_table, polyline_from_table, stadium_from_table
 
 IK_TOL = 1e-10        # residual (m and rad) of the IK solution
 MAX_IK_STEP = 0.002   # largest s step of the continuation (keeps one branch)
@@ -266,121 +263,3 @@ class CartesianPath(JointPath):
     def tool_position(self, q):
         pin.framesForwardKinematics(self.robot.model, self._data, q)
         return self._data.oMf[self.robot.tool_frame_id].translation.copy()
-
-
-PATH_TYPES = ("stadium", "polyline", "circle", "joint-waypoints")
-WAYPOINT_KEYS = ("type", "name", "description", "waypoints_deg")
-LIMIT_SAMPLES = 2001  # s samples at which a joint-space spline is held against the joint limits
-
-
-def _path_table(path_file: FsPath) -> dict:
-    doc = load_toml(path_file, PathError)
-    table = doc.get("path")
-    if not isinstance(table, dict):
-        raise PathError(f"{path_file}: missing table [path]")
-    return table
-
-
-def _degrees(value, where: str, key: str, shape: str) -> np.ndarray:
-    """A list (of lists) of finite numbers in degrees, returned in radians."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise PathError(f"{where}: field '{key}' must be {shape} (degrees), got {value!r}") from None
-    if not np.all(np.isfinite(arr)):
-        raise PathError(f"{where}: field '{key}' must hold finite numbers (degrees)")
-    return np.radians(arr)
-
-
-def _seed(table: dict, where: str, robot) -> np.ndarray:
-    if "q_seed_deg" not in table:
-        raise PathError(f"{where}: missing field 'q_seed_deg' (IK seed at s = 0, degrees)")
-    q0 = _degrees(table["q_seed_deg"], where, "q_seed_deg", f"a list of {robot.nq} joint angles")
-    if q0.shape != (robot.nq,):
-        raise PathError(f"{where}: field 'q_seed_deg' needs {robot.nq} joint angles (one per joint), got {q0.size}")
-    return q0
-
-
-def _fixed_joint(table: dict, where: str, robot):
-    """Field 'ik_fixed_joint': a joint of a redundant arm held at its seed value, or None."""
-    name = table.get("ik_fixed_joint")
-    if name is None:
-        return None
-    if not isinstance(name, str) or name not in robot.joint_names:
-        raise PathError(f"{where}: field 'ik_fixed_joint' must name a joint of {robot.name} "
-                        f"({', '.join(robot.joint_names)}), got {name!r}")
-    if robot.nq <= 6:
-        raise PathError(f"{where}: field 'ik_fixed_joint' is for redundant arms (more than 6 joints); "
-                        f"{robot.name} has {robot.nq}")
-    return name
-
-
-def _cartesian(path_file: FsPath, table: dict, where: str, robot, name: str) -> CartesianPath:
-    make = {"stadium": stadium_from_table, "polyline": polyline_from_table, "circle": circle_from_table}[table["type"]]
-    fixed = _fixed_joint(table, where, robot)
-    geom = make({k: v for k, v in table.items() if k != "ik_fixed_joint"}, where)
-    return CartesianPath(robot, geom, _seed(table, where, robot), name=name, source=str(path_file), fixed_joint=fixed)
-
-
-def _waypoints(table: dict, where: str, robot, name: str) -> SplinePath:
-    check_keys(table, WAYPOINT_KEYS, where)
-    if "waypoints_deg" not in table:
-        raise PathError(f"{where}: missing field 'waypoints_deg'")
-    W = _degrees(table["waypoints_deg"], where, "waypoints_deg", "a list of joint vectors")
-    if W.ndim != 2 or W.shape[1] != robot.nq:
-        raise PathError(f"{where}: field 'waypoints_deg' needs rows of {robot.nq} joint angles")
-    try:
-        path = SplinePath(W, name=name)
-    except PathError as exc:
-        raise PathError(f"{where}: field 'waypoints_deg': {exc}") from None
-    _check_joint_limits(path, robot, where)
-    return path
-
-
-def _check_joint_limits(path: JointPath, robot, where: str):
-    """The spline between waypoints may overshoot them: hold it against the URDF joint limits."""
-    s = np.linspace(0.0, 1.0, LIMIT_SAMPLES)
-    q = path.evaluate(s)[0]
-    lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
-    bad = (q < lo - 1e-9) | (q > hi + 1e-9)
-    if bad.any():
-        k, j = np.argwhere(bad)[0]
-        raise PathError(f"{where}: the path leaves the limit of joint {robot.joint_names[j]} at s = {s[k]:.6f} "
-                        f"(q = {q[k, j]:.4f} rad outside [{lo[j]:.4f}, {hi[j]:.4f}])")
-
-
-def find_path_file(path_file) -> FsPath:
-    """A path file: an existing file as given, else a path name (with or without .toml) on the
-    search path (locations.py: TOTP_BENCH_HOME, then the package's data/paths)."""
-    p = FsPath(path_file)
-    if locations.is_file(p):
-        return p
-    if locations.file_kind(p) not in ("missing", "a regular file"):
-        raise PathError(locations.not_regular(p, "path file"))
-    found = locations.find("paths", str(path_file))
-    if found is not None:
-        return found
-    if p.suffix == ".toml" or len(p.parts) > 1:
-        raise PathError(f"{p}: file not found")
-    raise PathError(f"path {str(path_file)!r} not found: not a file, and not one of the paths in "
-                    f"{locations.describe('paths')} ({', '.join(locations.names('paths')) or 'none'})")
-
-
-def load_path(path_file, robot):
-    """Build a JointPath from a path file (TOML, table [path] with a 'type': stadium, polyline or
-    joint-waypoints; see docs/adding-a-robot.md). Every problem is a PathError naming the file and
-    the field, or the s where the path leaves the workspace or a joint limit."""
-    if not str(path_file).strip():
-        raise PathError("the path file name is empty: give a path file (or leave --path out for the robot's default)")
-    path_file = find_path_file(path_file)
-    table = _path_table(path_file)
-    where = f"{path_file} [path]"
-    kind = table.get("type")
-    name = table.get("name", path_file.stem)
-    if not isinstance(name, str):
-        raise PathError(f"{where}: field 'name' must be a string, got {name!r}")
-    if kind in ("stadium", "polyline", "circle"):
-        return _cartesian(path_file, table, where, robot, name)
-    if kind == "joint-waypoints":
-        return _waypoints(table, where, robot, name)
-    raise PathError(f"{where}: field 'type' must be one of {', '.join(PATH_TYPES)}, got {kind!r}")

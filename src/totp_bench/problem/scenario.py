@@ -3,7 +3,7 @@
 from dataclasses import dataclass
 
 from ..errors import ProblemError
-from ..model.path import load_path
+from ..model.path_file import load_path
 from ..model.robot_file import load_robot
 from . import discretize
 from .problem import build_problem

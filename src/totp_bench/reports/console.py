@@ -1,7 +1,7 @@
-"""What `totp-bench run` and `totp-bench check` print: the summary lines, built here, printed by
-cli.py. Each run or check gives one violation verdict (checker.CheckReport.verdict): the worst
-torque and the worst speed violation at the check rate, named apart, and whether they are within
-the tolerance it names."""
+"""What `totp-bench run`, `totp-bench check` and a finished sweep print: the summary lines, built
+here, printed by cli.py. Each run or check gives one violation verdict
+(checker.CheckReport.verdict): the worst torque and the worst speed violation at the check rate,
+named apart, and whether they are within the tolerance it names."""
 
 LABEL = 20   # the width of the labels of run's summary
 
@@ -67,3 +67,10 @@ def check_lines(name, rep, info, used):
                      f"{rep.max_grid_violation_pct:.4g} % over")
     lines.append(rep.verdict(used.tolerance) + used.assumed())
     return lines
+
+
+def sweep_line(title, store, figures):
+    """The one-line summary of a finished sweep (compare, reproduce): runs, ok runs, where they went."""
+    ok = store.frame["status"].isin(["optimal", "feasible"]).sum()
+    return (f"{title}: {len(store.frame)} runs ({ok} ok) in {store.outdir}/results.csv; "
+            f"report.md and {len(figures)} figures written")

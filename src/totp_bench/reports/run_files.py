@@ -17,7 +17,7 @@ from ..evaluation.checker import EXECUTABLE_TOL_PCT
 from ..evaluation.run import SUMMARY_COLUMNS
 from ..evaluation.trajectory import (UNITS, controller_name, controller_table, header_lines, joint_types, trajectory,
                                      trajectory_columns, trajectory_table)
-from ..model.path import find_path_file
+from ..model.path_file import find_path_file
 from ..provenance import provenance
 from ..atomic import discard, together, write_frame, write_text
 from .markdown import fmt
