@@ -8,6 +8,7 @@ has one source of settings, and reports an infeasible problem as status 'infeasi
 the optimum: the greedy-optimality condition fails; finer grids close the gap.)"""
 
 import dataclasses
+import time
 
 import numpy as np
 import pytest
@@ -22,6 +23,7 @@ from totp_bench.solvers.settings import template
 from conftest import SHORT_PATH_IAVRL, both_end_residuals, scaled_limits
 
 GRID_LEVELS = 100
+COVER_SLACK = 0.02     # [s] wall time of a timed solve outside the computation time it reports (at most)
 # settings that keep the generic checks quick for the solvers whose defaults are full reproductions
 QUICK = {"iql": {"max_episodes": 20000}, "q-learning": {"max_episodes": 20000},
          "iavrl": SHORT_PATH_IAVRL}
@@ -45,7 +47,10 @@ def exact_T(small_problem):
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))
 def test_solver_on_the_small_reference_problem(name, small_problem, exact_T):
-    sol = solve_safely(quick_solver(name), small_problem)
+    solver = quick_solver(name)
+    t0 = time.perf_counter()
+    sol = solve_safely(solver, small_problem)
+    wall = time.perf_counter() - t0
     assert sol.ok, sol.reason   # the learners too: each succeeds here within its quick budget (seed 0)
     assert sol.s.shape == sol.sd.shape == (small_problem.N,)
     assert sol.sd[0] == 0 and sol.sd[-1] == 0 and np.all(sol.sd[1:-1] > 0)
@@ -53,7 +58,13 @@ def test_solver_on_the_small_reference_problem(name, small_problem, exact_T):
                         small_problem.friction)
     assert rep.max_grid_violation_pct < 1e-4, rep.grid_torque_pct
     assert execution_time(sol.s, sol.sd) >= exact_T * (1 - 1e-9)
-    assert sol.build_time >= 0 and sol.solve_time >= 0
+    # the computation time covers the solve and no more: both parts measured, their sum within the
+    # wall time of the call measured here, short of it by at most solve_safely's own set-up (a copy
+    # of the problem, the per-solve caches cleared: well under a millisecond, measured) plus room
+    # for a scheduler's time slice on a loaded machine; a consistency check, not a speed target
+    assert sol.build_time > 0 and sol.solve_time > 0, (sol.build_time, sol.solve_time)
+    assert sol.computation_time <= wall, (sol.computation_time, wall)
+    assert wall - sol.computation_time <= COVER_SLACK + 0.05 * wall, (sol.computation_time, wall)
 
 
 @pytest.fixture(scope="module")

@@ -2,6 +2,11 @@
 learners thin, the exact solvers dashed) on every per-solver figure, the legend outside the axes,
 and the torque figure drawn from the checker's own samples."""
 
+import json
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -42,18 +47,35 @@ def test_learners_thin_exact_solvers_dashed():
     assert not any(solver_style(n)["linestyle"] == "--" for n in REGISTRY if n not in EXACT)
 
 
+UNKNOWN = ("my-new-solver", "x", "reachability-2", "IAVRL", "toppra_")
+
+
 def test_unknown_solver_gets_a_deterministic_style_outside_the_table():
     table = {_pair(s) for s in SOLVER_STYLES.values()}
     table_colours = {c for c, _ in table}
-    for name in ("my-new-solver", "x", "reachability-2", "IAVRL", "toppra_"):
+    for name in UNKNOWN:
         st = solver_style(name)
-        assert st == solver_style(name)                 # the same every call (crc32, not hash())
         assert _pair(st) not in table and to_hex(st["color"]) not in table_colours
     assert solver_style("my-new-solver") == {"color": "#6699CC", "linestyle": (0, (5, 1.5, 1, 1.5, 1, 1.5)),
                                             "linewidth": figures.NORMAL}   # pinned: crc32 is portable
     st = solver_style("iavrl")
     st["color"] = "red"                                 # a copy: the table is not changed
     assert solver_style("iavrl")["color"] == SOLVER_STYLES["iavrl"]["color"]
+
+
+def test_unknown_solver_styles_are_the_same_in_fresh_processes():
+    """A fallback style is a function of the name alone (crc32): fresh interpreters with other
+    string-hash seeds (where hash() differs) asking for the names in other orders (where a style
+    handed out in order of first use differs) give this process's styles, so a figure of a new
+    solver looks the same from run to run."""
+    here = json.loads(json.dumps({n: solver_style(n) for n in UNKNOWN}))    # tuples as lists, as there
+    code = ("import json, sys; from totp_bench.reports.figures import solver_style; "
+            "print(json.dumps({n: solver_style(n) for n in sys.argv[1:]}))")
+    for hash_seed, names in (("1", UNKNOWN[::-1]), ("2", UNKNOWN[2:] + UNKNOWN[:2])):
+        env = {**os.environ, "PYTHONHASHSEED": hash_seed}
+        out = subprocess.run([sys.executable, "-c", code, *names], env=env, capture_output=True, text=True,
+                             check=True).stdout
+        assert json.loads(out) == here, (hash_seed, names)
 
 
 # --- synthetic results -----------------------------------------------------------------------

@@ -32,6 +32,17 @@ def grid_optimum(small_problem):
 
 
 @pytest.fixture(scope="module")
+def level_spacing(small_problem):
+    """The level spacing delta of section 4.12 recomputed here, not through grid_delta or
+    problem.sd_velocity_limit: the largest speed-limited sd, max_k min_j qd_max_j / |q'_j(s_k)|,
+    from the robot's joint speed limits and q' of a fresh IK of the path, over M levels."""
+    _, qp, _ = small_problem.path.evaluate(small_problem.s)
+    with np.errstate(divide="ignore"):
+        sd_limit = np.min(small_problem.robot.speed_limits / np.abs(qp), axis=1)
+    return float(np.max(sd_limit[np.isfinite(sd_limit)])) / M
+
+
+@pytest.fixture(scope="module")
 def runs(small_problem):
     return {prior: learn(small_problem, prior=prior) for prior in (True, False)}
 
@@ -51,12 +62,15 @@ def test_beats_the_faithful_iavrl(runs, grid_optimum):
 
 @pytest.mark.parametrize("prior", [True, False])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_trajectory_is_grid_feasible_and_not_above_grid_dp(small_problem, grid_optimum, prior, seed):
+def test_trajectory_is_grid_feasible_and_not_above_grid_dp(small_problem, grid_optimum, level_spacing, prior,
+                                                              seed):
     sol = learn(small_problem, prior=prior, seed=seed)
     assert sol.status == "feasible"
     assert grid_violations(small_problem, sol.sd, M) == []
     assert sol.sd.sum() <= grid_optimum + 1e-9
-    np.testing.assert_array_equal(sol.sd, sol.extras["level_path"] * sol.extras["delta"])
+    levels = sol.extras["level_path"]                # the states the final exploitation visited
+    assert levels.dtype.kind == "i" and levels[0] == levels[-1] == 0 and levels.max() <= M
+    np.testing.assert_allclose(sol.sd, levels * level_spacing, rtol=1e-8, atol=0)
 
 
 def test_reports_the_learner_columns(runs):

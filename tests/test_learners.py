@@ -102,9 +102,59 @@ def test_learner_reports_the_paper_columns(name, runs):
     assert len(episodes) == len(returns) > 0 and np.all(np.diff(episodes) >= 0)
     assert returns[-1] == pytest.approx(sol.sd.sum(), rel=1e-12)   # the final exploitation's profile
     assert ex["episodes"] <= BUDGET[name] and ex["levels"] == M
-    assert ex["converged"] == (ex["convergence_episode"] is not None)
     assert 0 < ex["q_entries"] and ex["q_bytes"] >= ex["q_entries"] * BYTES_PER_ENTRY
     assert sol.build_time > 0 and sol.solve_time > 0
+
+
+def step_9(episodes, returns, convergence, patience):
+    """Step 9 replayed here on a learning curve (one return per exploitation, NaN where it
+    violated): (the index of the exploitation at which the test first passes, the convergence
+    episode) or None. "unchanged": a feasible return equal to the one before, `patience` times in
+    a row (the run began at the first of them); "no-better": `patience` exploitations since the
+    best return first appeared, the latest feasible (the convergence episode is the best's)."""
+    last, same, start = None, 0, None
+    best, best_episode, since = -np.inf, None, 0
+    for i, (e, r) in enumerate(zip(episodes, returns)):
+        feasible = not np.isnan(r)
+        if feasible and r > best:
+            best, best_episode, since = r, e, 0
+        else:
+            since += 1
+        if feasible and r == last:
+            same += 1
+        else:
+            same, start = 0, e
+        last = r
+        if convergence == "unchanged" and same >= patience:
+            return i, start
+        if convergence == "no-better" and best_episode is not None and since >= patience and feasible:
+            return i, best_episode
+    return None
+
+
+@pytest.mark.parametrize("name, prior, settings", [
+    *((n, p, {}) for n in LEARNERS for p in (True, False)),
+    ("q-learning", False, {"patience": 20}), ("iql", False, {"patience": 20}),        # unchanged: converge
+    ("iavrl", False, {"convergence": "unchanged", "patience": 5})])
+def test_converged_and_its_episode_follow_step_9_replayed_on_the_learning_curve(name, prior, settings, runs,
+                                                                                 small_problem):
+    """A run that converged stopped at the first exploitation where step 9 passes, before its
+    budget, and names the episode step 9 names; a run that did not spent its budget without step 9
+    passing (the final exploitation, after the loop, may complete a window: it does not count).
+    The defaults on this case: iavrl converges ("no-better", 50), q-learning and iql do not within
+    3000 episodes ("unchanged", 1000); with a patience of 20 they do (measured, seed 0)."""
+    sol = learn(small_problem, name, prior=prior, **settings) if settings else runs[name, prior]
+    st = make_solver(name, {**SMALL, **settings}).settings
+    ex = sol.extras
+    episodes, returns = ex["learning_curve"]
+    passed = step_9(episodes, returns, st.convergence, st.patience)
+    if ex["converged"]:
+        assert passed is not None and passed[0] == len(episodes) - 1, (passed, len(episodes))
+        assert ex["convergence_episode"] == passed[1] and episodes[-1] == ex["episodes"] < BUDGET[name]
+    else:
+        assert passed is None or passed[0] == len(episodes) - 1, passed
+        assert ex["convergence_episode"] is None and ex["episodes"] == BUDGET[name]
+    assert ex["converged"] == (name == "iavrl" or bool(settings))
 
 
 def test_same_seed_same_result_in_another_process(small_problem, runs):

@@ -7,6 +7,8 @@ import os
 import shutil
 import subprocess
 import sys
+import time
+from collections import OrderedDict
 from pathlib import Path
 
 import pytest
@@ -15,10 +17,11 @@ from totp_bench import locations
 from totp_bench.cli import main
 from totp_bench.errors import SolverNotFound
 from totp_bench.model import list_robots, load_robot
-from totp_bench.model.path import find_path_file
+from totp_bench.model.path_file import find_path_file
 from totp_bench.solvers import REGISTRY, UNAVAILABLE, load, make_settings, solver_class
 
 SMALL = ["--points", "30"]
+PAUSE = 0.1            # [s] added to a warm-up (test_the_warm_up_runs_once_...)
 
 
 def test_shipped_data_is_inside_the_package():
@@ -107,9 +110,8 @@ def test_a_broken_backend_disables_only_its_solver(monkeypatch, capsys, small_pr
 
 
 def test_every_timed_solve_pays_for_its_own_mvc(small_problem):
-    """A problem whose MVC another solver computed reaches the next timed solve without it, and
-    the warm-up runs once per solver and process (its time is the load_time column)."""
-    from totp_bench.evaluation.run import run, solve_safely
+    """A problem whose MVC another solver computed reaches the next timed solve without it."""
+    from totp_bench.evaluation.run import solve_safely
 
     class Spy:
         name, warm_startable, seen = "spy", False, []
@@ -121,6 +123,31 @@ def test_every_timed_solve_pays_for_its_own_mvc(small_problem):
     small_problem.mvc    # filled, as a figure or an earlier solver would
     assert small_problem._mvc is not None
     assert solve_safely(Spy(), small_problem).ok and Spy.seen == [None]
-    ni = solver_class("reachability")()
-    first, second = run(small_problem, ni, check=False), run(small_problem, ni, check=False)
-    assert first.row["load_time"] >= 0 and second.row["load_time"] == 0.0
+
+
+def test_the_warm_up_runs_once_and_its_time_is_the_load_time_not_computation_time(small_problem, monkeypatch):
+    """The first run of a solver in a process warms it up once, on the first WARM_UP_POINTS points,
+    and reports that warm-up's wall time as load_time, apart from its computation time; a second run
+    does not warm up again (load_time 0). The warm-up is made PAUSE s slower here, so that counting
+    it in the computation time, or losing it, shows against the wall time measured outside."""
+    from totp_bench.evaluation.run import WARM_UP_POINTS, WARMED, run
+    monkeypatch.setattr(WARMED, "_items", OrderedDict())    # no solver warm yet (the process's restored after)
+    solver, warm_ups = solver_class("reachability")(), []
+    real_warm_up = solver.warm_up
+
+    def slow_warm_up(problem):
+        t0 = time.perf_counter()
+        real_warm_up(problem)
+        time.sleep(PAUSE)
+        warm_ups.append((problem.N, time.perf_counter() - t0))
+
+    solver.warm_up = slow_warm_up
+    t0 = time.perf_counter()
+    first = run(small_problem, solver, check=False)
+    wall = time.perf_counter() - t0
+    second = run(small_problem, solver, check=False)
+    assert [n for n, _ in warm_ups] == [WARM_UP_POINTS]     # once, on the head of the path
+    load, warm_up_wall = first.row["load_time"], warm_ups[0][1]
+    assert warm_up_wall <= load <= warm_up_wall + 0.05, (load, warm_up_wall)
+    assert 0 < first.row["computation_time"] <= wall - load, (first.row["computation_time"], wall, load)
+    assert second.row["load_time"] == 0.0 and second.row["computation_time"] > 0

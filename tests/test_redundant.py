@@ -13,7 +13,7 @@ from totp_bench.cli import main
 from totp_bench.evaluation.check_file import check_trajectory_file
 from totp_bench.model import load_robot
 from totp_bench.model.geometry import Circle
-from totp_bench.model.path import find_path_file, load_path
+from totp_bench.model.path_file import find_path_file, load_path
 
 CLOSED = find_path_file("xarm7_circle_closed")
 
@@ -91,14 +91,30 @@ def test_check_robot_and_solvers_run(runs, capsys):
         assert last.sdd == 0.0 and all(abs(last[f"tau_{j}"]) <= last[f"tau_max_{j}"] for j in range(1, 8))
 
 
+# measured: the worst violation between the 60 collocation points of the time-optimal profile (the
+# same for the three solvers: the same optimum), joint 2's torque
+BETWEEN_PCT = 17.9
+
+
 @pytest.mark.parametrize("name", ["reachability", "casadi", "ni-like"])
-def test_the_check_follows_the_problems_branch(runs, name):
+def test_the_check_follows_the_problems_branch(runs, name, capsys):
     """`check` rebuilds the path from the files alone and finds the grid points within the limits
-    to 1e-6 % (the target), so it evaluates the same joint path the problem used."""
+    to 1e-6 % (the target), so it evaluates the same joint path the problem used, and between them
+    the run's own violation. Its verdict is pinned: collocation imposes the limits at the 60 points
+    only and the optimum rides them (bang-bang), so between points it is over by O(Delta), here
+    17.9 %, far above the 0.5 % tolerance: not executable, exit 1; with --tolerance above that
+    violation it is executable, exit 0."""
     out, _ = runs
-    rep, info = check_trajectory_file(out / name / "trajectory.csv", robot="xarm7")
+    traj = out / name / "trajectory.csv"
+    rep, info = check_trajectory_file(traj, robot="xarm7")
     assert info["kind"] == "grid" and rep.max_grid_violation_pct <= 1e-6, rep.grid_torque_pct
-    assert main(["check", str(out / name / "trajectory.csv"), "--robot", "xarm7"]) in (0, 1)
+    row = pd.read_csv(out / name / "summary.csv").iloc[0]
+    assert rep.max_violation_pct == pytest.approx(row.max_violation_pct, rel=1e-6)   # the run's check
+    assert rep.max_violation_pct == pytest.approx(BETWEEN_PCT, abs=0.05)
+    capsys.readouterr()
+    assert main(["check", str(traj), "--robot", "xarm7"]) == 1 and not row.executable
+    assert "executable: no (tolerance 0.5 %)" in capsys.readouterr().out
+    assert main(["check", str(traj), "--robot", "xarm7", "--tolerance", str(BETWEEN_PCT + 0.5)]) == 0
 
 
 def test_reachability_is_exact_against_casadi(runs):
