@@ -78,6 +78,8 @@ class CheckReport:
     segment_pct: np.ndarray = None   # (N-1,) worst torque or speed violation of each segment [%]
     worst: dict = field(default_factory=dict)   # the worst sample: pct, what, joint, t, s, segment
     controller: Samples | None = None           # the samples at the controller rate (keep_samples)
+    model: str = ""                             # with a model set: the model of `worst` (check_solution)
+    per_model: dict = field(default_factory=dict)   # with a model set: each model's worst violation [%]
 
     @property
     def max_violation_pct(self) -> float:
@@ -128,7 +130,7 @@ class CheckReport:
                 "between_torque_pct": self.between_torque_pct.tolist(),
                 "grid_speed_pct": self.grid_speed_pct.tolist(),
                 "between_speed_pct": self.between_speed_pct.tolist(), "samples": self.samples,
-                "worst": self.worst}
+                "worst": self.worst, **({"per_model": self.per_model} if self.per_model else {})}
 
 
 def sample_times(s, sd, rate=1000.0):
@@ -354,7 +356,30 @@ def known_grid_states(problem, s):
 def check_solution(problem, solution, rate=1000.0, keep_samples=False) -> CheckReport:
     """check_profile of a solution on its problem: its scheme, and the q, q', q'' the
     discretisation already evaluated on the same path (the coefficient tables m, c, f, g and the
-    solvers' rows are not used)."""
-    return check_profile(problem.robot, problem.path, solution.s, solution.sd, problem.torque, problem.friction,
-                         rate=rate, scheme=problem.scheme, keep_samples=keep_samples,
-                         grid_states=known_grid_states(problem, solution.s))
+    solvers' rows are not used), against the robot's true limits (never the headroom's). A problem
+    planned on a model set is checked on every model: the report holds the worst of each figure
+    over the models (worst, model: the model of the worst sample; per_model), the controller
+    samples those of the planning robot (the feedforward a drive is given)."""
+    grid = known_grid_states(problem, solution.s)
+    check = lambda robot, keep: check_profile(robot, problem.path, solution.s, solution.sd, problem.torque,  # noqa: E731
+                                              problem.friction, rate=rate, scheme=problem.scheme,
+                                              keep_samples=keep, grid_states=grid)
+    nominal = check(problem.robot, keep_samples)
+    if not problem.models:
+        return nominal
+    reports = {problem.robot.name: nominal}
+    for mc in problem.models:
+        reports[mc.name] = check(mc.robot, False)
+    return worst_of(reports, nominal.controller)
+
+
+def worst_of(reports: dict, controller) -> CheckReport:
+    """One report of several models' ({name: CheckReport}): every figure the worst over them."""
+    name = max(reports, key=lambda k: reports[k].max_any_pct)
+    reps = list(reports.values())
+    worst = lambda f: np.maximum.reduce([getattr(r, f) for r in reps])  # noqa: E731
+    top = reports[name]
+    return CheckReport(worst("grid_torque_pct"), worst("between_torque_pct"), worst("grid_speed_pct"),
+                       worst("between_speed_pct"), top.samples, top.rate, top.scheme, worst("segment_pct"),
+                       dict(top.worst, model=name), controller, name,
+                       {k: r.max_any_pct for k, r in reports.items()})

@@ -4,7 +4,7 @@ trajectory.csv): t, s, sd, sdd, q, qd, qdd, tau, tau_max; and the header of the 
 sdd on row k is u_k, the acceleration of the segment that starts at s_k (the one the constraints
 were imposed with); qdd, tau and tau_max on row k follow from it, and so does the Coulomb
 friction: a row is the state the segment ahead starts from. At a velocity reversal (q'_j = 0 at
-the point) the sign is that of the motion ahead, problem.friction_signs (the sign the problem's g
+the point) the sign is that of the motion ahead, problem.models.friction_signs (the sign the problem's g
 and the checker's segment starts use), not the dead band's 0. The last row has no segment ahead:
 the trajectory is at rest there (sd = 0, sdd = 0), so it carries the holding torque the robot
 really has at its end. The final segment's own arrival (u_{N-2} at s = 1) is the far end of that
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..problem.problem import friction_signs
+from ..problem.models import friction_signs
 from .metrics import segment_times
 
 

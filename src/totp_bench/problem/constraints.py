@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import ProblemError
+from .models import ModelCoefficients, limit_tables
 from .row_blocks import Rows
 from .scheme import far_rows
 
@@ -92,20 +93,17 @@ class ConstraintRows:
         self.s = problem.s
         self.N = int(problem.s.size)
         self._problem = problem
-        self.kernel = KernelArgs(problem.m, problem.c, problem.f, problem.g, problem.qp, problem.qpp, problem.vmax,
-                                 problem.amax, problem.lim_w, problem.lim_T, problem.lim_n, self.far,
-                                 problem.c_left, problem.qpp_left, problem.g_left)
+        self.models = [_nominal(problem)] + list(problem.models)   # robust planning: every model's rows
+        self.kernel = _kernel(problem, self.models, self.far)
 
     # --- the rows per point ------------------------------------------------------------
     @cached_property
     def _ahead(self):
-        p = self._problem
-        return _point_rows(p, p.c, p.qpp, p.g)
+        return _point_rows(self._problem, self.models, "ahead")
 
     @cached_property
     def _behind(self):
-        p = self._problem
-        return _point_rows(p, p.c_left, p.qpp_left, p.g_left)
+        return _point_rows(self._problem, self.models, "behind")
 
     @property
     def labels(self) -> list:
@@ -179,14 +177,50 @@ def block_index(N: int, scheme: str):
     return np.concatenate([near, near]), np.concatenate([near, near + 1])
 
 
-def _point_rows(problem, cc, qpp, gg):
-    """(PointRows, labels, is_speed) of every row per point with the coefficients (c, q'', g) of one
-    side; the order per joint: its torque rows (one pair per distinct segment line of its curve),
-    its acceleration pair (if limited), its speed row."""
+def _nominal(problem):
+    """The planning robot's own model, as models.ModelCoefficients has it (the problem's arrays)."""
+    return ModelCoefficients(problem.robot.name, problem.robot, problem.m, problem.c, problem.f, problem.g,
+                             problem.c_left, problem.g_left, problem.curves, problem.vmax, problem.amax)
+
+
+def _kernel(problem, models, far) -> KernelArgs:
+    """KernelArgs of the problem; with a model set, the models side by side as more joints (the
+    kernels intersect the u-interval of every column: every model's limits at once)."""
+    p = problem
+    if len(models) == 1:
+        return KernelArgs(p.m, p.c, p.f, p.g, p.qp, p.qpp, p.vmax, p.amax, p.lim_w, p.lim_T, p.lim_n, far,
+                          p.c_left, p.qpp_left, p.g_left)
+    K = len(models)
+    side = lambda name: np.ascontiguousarray(np.hstack([getattr(mc, name) for mc in models]))  # noqa: E731
+    tile = lambda a: np.ascontiguousarray(np.tile(a, (1, K)))  # noqa: E731
+    W, T, cnt = limit_tables([cv for mc in models for cv in mc.curves])
+    return KernelArgs(side("m"), side("c"), side("f"), side("g"), tile(p.qp), tile(p.qpp),
+                      np.concatenate([mc.vmax for mc in models]), np.concatenate([mc.amax for mc in models]),
+                      W, T, cnt, far, side("c_left"), tile(p.qpp_left), side("g_left"))
+
+
+def _point_rows(problem, models, side):
+    """(PointRows, labels, is_speed) of every row per point with the coefficients of one side
+    (ahead: c, q'', g; behind: c_left, qpp_left, g_left). Per joint, in this order: its torque rows
+    (one pair per distinct segment line of its curve), its acceleration pair (if limited), its
+    speed row. With a model set, the torque rows of every further model follow, labelled
+    '@model' (the acceleration and speed rows depend on the path only: once, with the lowest
+    limits of the set, problem.vmax and amax)."""
     A, B, G, D, labels, speed = [], [], [], [], [], []
+    qpp = problem.qpp if side == "ahead" else problem.qpp_left
+    for i, mc in enumerate(models):
+        cc, gg = (mc.c, mc.g) if side == "ahead" else (mc.c_left, mc.g_left)
+        _model_rows(problem, mc, cc, qpp, gg, "" if i == 0 else f"@{mc.name}", i == 0, (A, B, G, D, labels, speed))
+    rows = PointRows(np.stack(A, 1), np.stack(B, 1), np.stack(G, 1), np.stack(D, 1))
+    return rows, tuple(labels), np.array(speed, bool)
+
+
+def _model_rows(problem, mc, cc, qpp, gg, suffix, path_rows, out):
+    """Append the rows of one model (module docstring of _point_rows) to the lists `out`."""
+    A, B, G, D, labels, speed = out
     N = problem.N
     aq = np.abs(problem.qp)
-    for j, curve in enumerate(problem.curves):
+    for j, curve in enumerate(mc.curves):
         if not curve.is_concave():
             raise ProblemError(f"joint {j + 1}: the {problem.torque} torque-speed curve is not concave, "
                                "so it cannot be written as linear rows")
@@ -196,12 +230,14 @@ def _point_rows(problem, cc, qpp, gg):
                 continue
             sc = 1.0 / max(abs(a), 1e-12)
             for sign in (1.0, -1.0):
-                A.append(sign * problem.m[:, j] * sc)
+                A.append(sign * mc.m[:, j] * sc)
                 B.append(sign * cc[:, j] * sc)
-                G.append((sign * problem.f[:, j] - b * aq[:, j]) * sc)
+                G.append((sign * mc.f[:, j] - b * aq[:, j]) * sc)
                 D.append((sign * gg[:, j] - a) * sc)
-                labels.append(f"tau{j + 1}{'+' if sign > 0 else '-'}seg{i}")
+                labels.append(f"tau{j + 1}{'+' if sign > 0 else '-'}seg{i}{suffix}")
                 speed.append(False)
+        if not path_rows:
+            continue
         if np.isfinite(problem.amax[j]):
             sc = 1.0 / problem.amax[j]
             for sign in (1.0, -1.0):
@@ -213,5 +249,3 @@ def _point_rows(problem, cc, qpp, gg):
         G.append(np.zeros(N)); D.append(np.full(N, -1.0))
         labels.append(f"qd{j + 1}")
         speed.append(True)
-    rows = PointRows(np.stack(A, 1), np.stack(B, 1), np.stack(G, 1), np.stack(D, 1))
-    return rows, tuple(labels), np.array(speed, bool)

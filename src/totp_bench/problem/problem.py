@@ -5,7 +5,9 @@ Points s_0 < ... < s_{N-1}; at each point the coefficients of
     m = M(q) q',  c = M(q) q'' + C(q, q') q',  f = Fv q' (friction 'full'),
     g = G(q) + Fc sgn(q') (friction 'coulomb' or 'full')
 from pinocchio's rnea (the armature, i.e. the reflected rotor inertia, included):
-    g_rigid = rnea(q, 0, 0), m = rnea(q, 0, q') - g_rigid, c = rnea(q, q', q'') - g_rigid.
+    g_rigid = rnea(q, 0, 0), m = rnea(q, 0, q') - g_rigid, c = rnea(q, q', q'') - g_rigid
+(models.py: one model's coefficients; a model set plans on several, `models`; `headroom`
+lowers the planning limits).
 Two constraint schemes (toppra's names, problem/scheme.py), `scheme`:
   - collocation (the paper's, eqs. 16-17): x = sd^2, u_k constant on segment k,
     x_{k+1} = x_k + 2 Delta_k u_k; the limits are imposed at (s_k, sd_k, u_k) only, so between
@@ -30,12 +32,12 @@ import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from ..errors import ProblemError
 from ..model.robot import FRICTION_MODES, QD_DEADBAND, TORQUE_MODES
 from .bounds import accel_bounds, mvc_arrays, segment_bounds
 from .constraints import ConstraintRows
+from .models import Headroom, limit_tables, model_coefficients, same_joints
 from .scheme import check_scheme, far_rows
 
 
@@ -74,6 +76,8 @@ class DiscreteProblem:
     c_left: np.ndarray = None     # c with the q'' of the piece behind each point (interpolation)
     qpp_left: np.ndarray = None
     g_left: np.ndarray = None     # g with the friction sign of the segment arriving (velocity reversals)
+    headroom: Headroom = Headroom()   # the fractions the planning limits are lowered by (models.py)
+    models: tuple = ()            # the other models planned on (ModelCoefficients: robust planning, models.py)
     _mvc: np.ndarray = field(default=None, repr=False)
     _constraints: ConstraintRows = field(default=None, init=False, repr=False, compare=False)   # built once
 
@@ -179,84 +183,54 @@ class DiscreteProblem:
         """The same robot, path and points under other limits (reuses the IK of the points); the
         prior knowledge of IQL/IAVRL is the NIGM solution of variant(torque='constant')."""
         return build_problem(self.robot, self.path, self.disc, torque=torque or self.torque,
-                             friction=friction or self.friction, scheme=scheme or self.scheme)
+                             friction=friction or self.friction, scheme=scheme or self.scheme, headroom=self.headroom,
+                             models=self.plants)
 
     def with_points(self, disc) -> "DiscreteProblem":
         """The same robot, path, limits and scheme on another discretisation (refinement)."""
         return build_problem(self.robot, self.path, disc, torque=self.torque, friction=self.friction,
-                             scheme=self.scheme)
+                             scheme=self.scheme, headroom=self.headroom, models=self.plants)
+
+    @property
+    def plants(self) -> tuple:
+        """The Robot objects of the other models planned on (robust planning), () without."""
+        return tuple(mc.robot for mc in self.models)
 
     def describe(self) -> dict:
         return {"robot": self.robot.name, "path": self.path.name, "torque": self.torque,
                 "friction": self.friction, "points": self.N, "discretisation": self.disc.kind,
-                "scheme": self.scheme}
+                "scheme": self.scheme, "headroom": self.headroom.describe(),
+                "models": ", ".join(mc.name for mc in self.models) or "nominal"}
 
 
-def _limit_tables(curves):
-    P = max(len(cv.speed) for cv in curves)
-    n = len(curves)
-    W = np.zeros((n, P)); T = np.zeros((n, P)); cnt = np.zeros(n, dtype=np.int64)
-    for j, cv in enumerate(curves):
-        p = len(cv.speed)
-        W[j, :p], T[j, :p], cnt[j] = cv.speed, cv.torque, p
-    return W, T, cnt
-
-
-def friction_signs(qp, qpp):
-    """sgn(q') with the dead band; where q'_j = 0 the sign of the motion ahead, sgn(q''_j) (a
-    velocity reversal; 0 for a joint the path does not move)."""
-    moving = np.abs(qp) > QD_DEADBAND
-    ahead = np.where(np.abs(qpp) > QD_DEADBAND, np.sign(qpp), 0.0)
-    return np.where(moving, np.sign(qp), ahead)
-
-
-def coefficients(robot, q, qp, qpp, friction, sgn=None):
-    """m, c, f, g at every point (paper eqs. 5-8) from pinocchio rnea; sgn = the Coulomb signs
-    (default friction_signs(qp, qpp))."""
-    model, data = robot.model, robot.model.createData()
-    N, n = q.shape
-    m = np.empty((N, n)); c = np.empty((N, n)); g = np.empty((N, n))
-    zero = np.zeros(n)
-    for k in range(N):
-        gr = pin.rnea(model, data, q[k], zero, zero)
-        m[k] = pin.rnea(model, data, q[k], zero, qp[k]) - gr
-        c[k] = pin.rnea(model, data, q[k], qp[k], qpp[k]) - gr
-        g[k] = gr
-    f = np.zeros((N, n))
-    if friction in ("coulomb", "full"):
-        sgn = friction_signs(qp, qpp) if sgn is None else sgn
-        g = g + robot.coulomb[None, :] * sgn
-    if friction == "full":
-        f = robot.viscous[None, :] * qp
-    return m, c, f, g
-
-
-def build_problem(robot, path, disc, torque="speed-dependent", friction="full",
-                  scheme="collocation") -> DiscreteProblem:
+def build_problem(robot, path, disc, torque="speed-dependent", friction="full", scheme="collocation",
+                  headroom=Headroom(), models=()) -> DiscreteProblem:
+    """The problem of `robot` on the points `disc` of `path`; `headroom` lowers the planning limits,
+    `models` (other Robot objects with the same joints: a model set) are planned on too: their rows
+    join the nominal robot's (robust planning, models.py)."""
     if torque not in TORQUE_MODES:
         raise ProblemError(f"unknown torque mode {torque!r}; use one of {', '.join(TORQUE_MODES)}")
     if friction not in FRICTION_MODES:
         raise ProblemError(f"unknown friction mode {friction!r}; use one of {', '.join(FRICTION_MODES)}")
+    headroom = Headroom(*headroom).checked()
     qp = disc.qp.copy()
     qp[np.abs(qp) <= QD_DEADBAND] = 0.0   # round-off of a joint the path does not move
     qpp = disc.qpp.copy()
     qpp[np.abs(qpp) <= QD_DEADBAND] = 0.0
-    m, c, f, g = coefficients(robot, disc.q, qp, qpp, friction)
     qpp_left = disc.qpp_left.copy()
     qpp_left[np.abs(qpp_left) <= QD_DEADBAND] = 0.0
-    c_left = c.copy()
-    junction = np.nonzero(np.any(qpp_left != qpp, axis=1))[0]
-    if junction.size:  # c = M(q) q'' + C(q, q') q': only the q'' term differs
-        c_left[junction] = coefficients(robot, disc.q[junction], qp[junction], qpp_left[junction], "none")[1]
-    g_left = g.copy()
-    if friction in ("coulomb", "full"):   # arriving at a velocity reversal: the sign of the motion behind
-        sgn_ahead, sgn_behind = friction_signs(qp, qpp), -friction_signs(np.zeros_like(qp), qpp_left)
-        sgn_left = np.where(np.abs(qp) > QD_DEADBAND, sgn_ahead, sgn_behind)
-        g_left = g + robot.coulomb[None, :] * (sgn_left - sgn_ahead)
-    curves = robot.curves(torque)
-    W, T, cnt = _limit_tables(curves)
+    nom = model_coefficients(robot, disc.q, qp, qpp, qpp_left, friction, torque, headroom)
+    others = []
+    for other in models:
+        same_joints(robot, other, "model set")
+        others.append(model_coefficients(other, disc.q, qp, qpp, qpp_left, friction, torque, headroom))
+    vmax, amax = nom.vmax, nom.amax
+    if others:   # the planning speed limits: the lowest of the models (the rows hold each model's own)
+        vmax = np.minimum.reduce([vmax] + [o.vmax for o in others])
+        amax = np.minimum.reduce([amax] + [o.amax for o in others])
+    W, T, cnt = limit_tables(nom.curves)
     return DiscreteProblem(robot=robot, path=path, disc=disc, torque=torque, friction=friction,
-                           s=disc.s.copy(), q=disc.q.copy(), qp=qp, qpp=qpp, m=m, c=c, f=f, g=g,
-                           vmax=robot.speed_limits.astype(float), amax=robot.acceleration_limits.astype(float),
-                           lim_w=W, lim_T=T, lim_n=cnt, curves=curves, scheme=scheme, c_left=c_left,
-                           qpp_left=qpp_left, g_left=g_left)
+                           s=disc.s.copy(), q=disc.q.copy(), qp=qp, qpp=qpp, m=nom.m, c=nom.c, f=nom.f, g=nom.g,
+                           vmax=vmax, amax=amax, lim_w=W, lim_T=T, lim_n=cnt, curves=nom.curves, scheme=scheme,
+                           c_left=nom.c_left, qpp_left=qpp_left, g_left=nom.g_left, headroom=headroom,
+                           models=tuple(others))
