@@ -96,7 +96,7 @@ SHORT_PATH_IAVRL = {"ties": "random", "convergence": "no-better"}
 
 
 def grid_violations(problem, sd, M):
-    """Independent grid feasibility test (accel_bounds directly, not _grid.action_range): the
+    """Independent grid feasibility test (accel_bounds directly, not _actions.action_range): the
     profile sits on the levels i * delta (i <= M), starts and ends at rest, moves in between,
     every state (k, sd_k), k < N-1, has a non-empty u-interval and the segment's u_k lies in it.
     Used by test_grid_dp, test_learners and test_iavrl_plus."""

@@ -9,8 +9,8 @@ the greedy profile and certifies the optimum with a Lagrangian lower bound; NI-l
 the optimum there, grid-dp beats it from M = 400 on, and the test uses the certified bound.
 
 The compiled kernel clips each range to the levels with a finite value, stops its scans early and
-computes the ranges with a copy of `_grid.action_range` without reference counting: it must equal
-the recursion written out (`plain_grid_dp`: every level of every range, `_grid.action_range`) bit
+computes the ranges with a copy of `_actions.action_range` without reference counting: it must equal
+the recursion written out (`plain_grid_dp`: every level of every range, `_actions.action_range`) bit
 for bit, path and value."""
 
 import itertools
@@ -21,7 +21,8 @@ import pytest
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import grid_dp, make_solver
-from totp_bench.solvers._grid import action_range, build_mdp
+from totp_bench.solvers._actions import action_range
+from totp_bench.solvers._mdp import build_mdp
 from conftest import ONE_JOINT, grid_violations
 
 

@@ -15,8 +15,9 @@ from numba import njit
 
 from totp_bench.errors import SettingsError
 from totp_bench.solvers import make_solver, solver_class
-from totp_bench.solvers._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, PriorReading, action_range, build_mdp, grown,
-                                      hits_terminal, is_tried, set_q, store_new, visit)
+from totp_bench.solvers._actions import action_range
+from totp_bench.solvers._mdp import PriorReading, build_mdp, hits_terminal
+from totp_bench.solvers._qstore import BYTES_PER_ENTRY, BYTES_PER_STATE, grown, is_tried, set_q, store_new, visit
 from conftest import IAVRL_PCT_SEED0, grid_violations
 
 M = 100
@@ -315,7 +316,8 @@ def test_a_run_does_not_depend_on_its_chunks(small_problem, runs, monkeypatch):
 def test_greedy_with_a_fixed_tie_rule_draws_no_random_number(small_problem):
     """The exploitation (epsilon = 0) is deterministic: greedy() with the lowest or highest rule
     leaves the random stream untouched and takes that end of the untried actions; "random" draws."""
-    from totp_bench.solvers._grid import TIES_HIGHEST, TIES_LOWEST, TIES_RANDOM, greedy, rng_new
+    from totp_bench.solvers._qstore import TIES_HIGHEST, TIES_LOWEST, TIES_RANDOM, greedy
+    from totp_bench.solvers._rng import rng_new
     mdp = build_mdp(small_problem, M, "none")
     S, Q = store_new(small_problem.N, M, 4)
     fill = np.zeros(1, np.int64)

@@ -1,16 +1,6 @@
-"""The learning loop shared by the grid learners (q-learning, iql, iavrl, iavrl-plus): steps 4-9
-of section 5.1 around each algorithm's own episode, and the solver face that runs it.
-
-An algorithm file (q_learning.py, iql.py, iavrl.py, iavrl_plus.py) holds its action choice (step
-5), its update ((15) or (25)), its episode (steps 4-7) and its step-9 test, and a `learn` kernel of
-a few lines that calls them in the order below; the bookkeeping shared by all four is here:
-
-    for each exploration episode (step 4, up to max_episodes):
-        outcome = episode(explore)                 # steps 5-7 and the update
-        if exploit_now(outcome):                   # step 6 -> step 8 (or after every episode)
-            outcome = episode(epsilon = 0)         # step 8: the greedy policy, deterministic
-            ret = exploited(outcome)               # its return (24), -1 if it violates
-            if converged(ret): stop                # step 9, the algorithm's own test
+"""The solver face of the grid learners (q-learning, iql, iavrl, iavrl-plus): the settings they
+share (the paper's values, section 6.1) and `GridLearner`, which builds the grid MDP (`_mdp`), runs
+the learner's kernels of steps 4-9 (`_kernels`, `_loop`) and reports the run.
 
 The kernel runs in chunks of episodes (`GridLearner.learn`), so that a run can report its
 progress and the Q pool can grow between chunks; a run's result does not depend on the chunk
@@ -20,196 +10,19 @@ feasible exploitation seen is reported beside it, flagged, with its episode."""
 
 import dataclasses
 import time
-from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from ._grid import (BYTES_PER_ENTRY, BYTES_PER_STATE, INITIAL_POOL, LEARNER_CAPABILITIES, PRIOR_ACTIONS, PRIOR_LIMITS,
-                    SUCCESS, TERMINAL_TESTS, PriorReading,
-                    TIES, TIES_LOWEST, TIES_RANDOM, grown, headroom, pair_ok, posed_mdp, profile, rng_new, set_prior,
-                    store_new, violates, visit, visited_states)
+from ._actions import pair_ok
+from ._loop import (CONVERGED, CONVERGENCE, MAX_EPISODES, POOL_FULL, RUNNING, START_TERMINAL, START_VIOLATES, Loop,
+                    begin, new_run)
+from ._mdp import LEARNER_CAPABILITIES, PRIOR_ACTIONS, PRIOR_LIMITS, TERMINAL_TESTS, PriorReading, posed_mdp
+from ._qstore import (BYTES_PER_ENTRY, BYTES_PER_STATE, INITIAL_POOL, SUCCESS, TIES, TIES_LOWEST, TIES_RANDOM, grown,
+                      headroom, store_new, visited_states)
 from .base import Settings, Solution, Solver, failed
 
-CONV_UNCHANGED, CONV_NO_BETTER, CONV_FIXED_POINT = 0, 1, 2
-CONVERGENCE = {"unchanged": CONV_UNCHANGED, "no-better": CONV_NO_BETTER, "fixed-point": CONV_FIXED_POINT}
-# why a run stopped (RUN.stop)
-RUNNING, CONVERGED, MAX_EPISODES, POOL_FULL, START_TERMINAL, START_VIOLATES = 0, 1, 2, 3, 4, 5
 
-Loop = namedtuple("Loop", "exploit_every exploit_learns convergence patience max_episodes negative_counts")
-# The loop's settings: exploit after every episode (else after each success), whether the
-# exploitation learns, the step-9 test (CONV_*) and its patience, the episode budget, and whether
-# "every action negative" makes a state violate (iql, iavrl; not q-learning).
-
-RUN = np.dtype([(name, np.int64) for name in (
-    "episode",       # exploration episodes run
-    "stop",          # RUNNING or why the loop stopped
-    "first",         # first successful exploration episode, -1 = none yet
-    "K",             # last step of the latest episode or exploitation (its outcome in `outcome`)
-    "outcome",       # SUCCESS / VIOLATION of the latest episode
-    "last",          # return of the latest exploitation, -1 = it violated, -2 = none yet
-    "same",          # exploitations in a row without change (unchanged) or without a new best (no-better)
-    "run_start",     # episode of the exploitation that began that run: the convergence episode
-    "best",          # best feasible exploitation return, -1 = none
-    "best_episode",  # its episode
-    "since_best",    # exploitations since the first one with the best return
-    "n_curve",       # exploitations recorded
-    "steps",         # steps taken by all episodes, exploitations included
-)])
-
-Run = namedtuple("Run", "rec fill path trial levels best_levels curve_ep curve_ret rng")
-# The state of a run between chunks: the RUN record (rec[0]), the latest episode's levels (path),
-# the levels of the latest feasible exploitation (levels) and of the best one (best_levels), the
-# learning curve (exploration episode, exploitation return in levels or -1), the random stream;
-# fill[0] = the values used in the Q pool.
-
-
-def new_run(N, max_episodes, seed):
-    rec = np.zeros(1, RUN)
-    for f, v in (("first", -1), ("last", -2), ("best", -1), ("best_episode", -1)):
-        rec[0][f] = v
-    levels = [np.zeros(N, np.int64) for _ in range(4)]          # path, trial, levels, best_levels
-    curve = [np.zeros(max_episodes + 1, np.int64) for _ in range(2)]
-    return Run(rec, np.zeros(1, np.int64), *levels, *curve, rng_new(seed))
-
-
-# --- the bookkeeping of steps 4, 6, 8 and 9 (numba) -------------------------------------------
-@njit(cache=True, inline="always")
-def copy_into(dst, src):
-    """dst[:] = src as a loop (a slice copy needs numba's allocator)."""
-    for k in range(dst.size):
-        dst[k] = src[k]
-
-
-@njit(cache=True)
-def next_episode(run, loop, g, Q):
-    """Step 4: may another exploration episode start? No when the budget is spent or when the pool
-    lacks the headroom of one exploration and its exploitation (the driver grows it)."""
-    r = run.rec[0]
-    if r.stop != RUNNING:
-        return False
-    if r.episode >= loop.max_episodes:
-        r.stop = MAX_EPISODES
-        return False
-    if Q.size - run.fill[0] < headroom(g.s.size, g.M):
-        r.stop = POOL_FULL
-        return False
-    r.episode += 1
-    return True
-
-
-@njit(cache=True)
-def explored(run, loop, outcome, K):
-    """After an exploration episode: record it; True if the exploitation of step 8 follows (after a
-    success, step 6, or after every episode)."""
-    r = run.rec[0]
-    r.outcome, r.K = outcome, K
-    r.steps += K + 1
-    if outcome == SUCCESS and r.first < 0:
-        r.first = r.episode
-    return outcome == SUCCESS or loop.exploit_every
-
-
-@njit(cache=True)
-def _keep(run, g, outcome, K):
-    """An exploitation's outcome: its return (24) in levels (-1 if it violated) and, if feasible,
-    its profile as the latest feasible one and, if better, the best."""
-    r = run.rec[0]
-    r.outcome, r.K = outcome, K
-    r.steps += K + 1
-    ret = profile(run.path, K, g.T, run.trial) if outcome == SUCCESS else -1
-    if ret >= 0:
-        copy_into(run.levels, run.trial)
-        if ret > r.best:
-            r.best, r.best_episode, r.since_best = ret, r.episode, 0
-            copy_into(run.best_levels, run.trial)
-    return ret
-
-
-@njit(cache=True)
-def exploited(run, g, outcome, K):
-    """After the exploitation of step 8 (`_keep`): its return on the learning curve, and the runs
-    of step 9: `same` counts the exploitations in a row with the same return (as `last`),
-    `run_start` where that run began, `since_best` those since the best."""
-    r = run.rec[0]
-    best = r.best
-    ret = _keep(run, g, outcome, K)
-    run.curve_ep[r.n_curve] = r.episode
-    run.curve_ret[r.n_curve] = ret
-    r.n_curve += 1
-    if r.best == best:
-        r.since_best += 1
-    if ret >= 0 and ret == r.last:
-        r.same += 1
-    else:
-        r.same, r.run_start = 0, r.episode
-    r.last = ret
-    return ret
-
-
-@njit(cache=True)
-def window_passed(run, loop):
-    """Step 9, "until the return is no longer updated", over a window of `patience` exploitations:
-    CONV_UNCHANGED, the feasible return has not changed for `patience` exploitations in a row;
-    CONV_NO_BETTER, no exploitation has beaten the best return for `patience` exploitations and the
-    latest one is feasible (so the policy the run ends with is; the convergence episode is the best
-    one's)."""
-    r = run.rec[0]
-    if loop.patience <= 0 or r.best < 0:
-        return False
-    if loop.convergence == CONV_NO_BETTER:
-        if r.since_best >= loop.patience and r.last >= 0:
-            r.run_start = r.best_episode
-            return True
-        return False
-    return r.same >= loop.patience
-
-
-@njit(cache=True)
-def finished(run, g, outcome, K):
-    """After the final exploitation (the policy the run ends with, `_keep`): its outcome and, if it
-    is feasible, its profile as the run's result; a point of the learning curve at the last episode."""
-    r = run.rec[0]
-    ret = _keep(run, g, outcome, K)
-    if r.n_curve == 0 or run.curve_ep[r.n_curve - 1] != r.episode:
-        r.n_curve += 1
-    run.curve_ep[r.n_curve - 1] = r.episode    # (at the episode of the last exploitation: replaces it, the
-    run.curve_ret[r.n_curve - 1] = ret         # same unless that exploitation learned)
-
-
-@njit(cache=True)
-def stop_converged(run):
-    run.rec[0].stop = CONVERGED
-
-
-@njit(cache=True)
-def begin(run, loop, g, S, Q, prior, reward_factor, penalty_factor):
-    """Before the first episode: the start state and the prior knowledge (section 6.1). Stops the
-    run at once when the start state is terminal (the whole trajectory is the terminal set) or
-    violates."""
-    r = run.rec[0]
-    visit(0, 0, g, S, Q, run.fill)
-    set_prior(g, S, Q, run.fill, prior, reward_factor, penalty_factor)
-    if g.kT == 0:
-        copy_into(run.levels, g.T)
-        copy_into(run.best_levels, g.T)
-        r.first, r.run_start, r.best, r.best_episode, r.last = 1, 1, np.sum(g.T), 1, np.sum(g.T)
-        r.stop = START_TERMINAL
-    elif violates(0, 0, S, loop.negative_counts):
-        r.stop = START_VIOLATES
-
-
-@njit(cache=True)
-def fully_tried(path, K, S):
-    """No state of path[0..K] has an untried action left (IAVRL's fixed point, step 9)."""
-    for m in range(K + 1):
-        if S[m, path[m]].untried > 0:
-            return False
-    return True
-
-
-# --- the solver face ----------------------------------------------------------------------------
 @dataclass
 class LearnerSettings(Settings):
     """Settings every grid learner has; the paper's values (section 6.1) as defaults. The readings
@@ -254,9 +67,10 @@ CHUNK_SECONDS = 0.25   # a chunk of episodes runs about this long between two pr
 class GridLearner(Solver):
     """A registered learner sets name, summary, Settings, its numba kernels `learn_kernel(g, hp,
     loop, run, S, Q, n)` (up to n more exploration episodes) and `exploit_kernel(g, hp, run, S, Q)`
-    (one exploitation, no learning), `hyper(st, g)` (its kernel's named tuple of settings) and
-    `convergence_tests`. `progress`, if set, is called after each chunk with a dict (episodes,
-    max_episodes, seconds, first_success, best_return)."""
+    (one exploitation, no learning), both made from its episode by `_kernels.kernels`, `hyper(st,
+    g)` (its episode's named tuple of settings) and `convergence_tests`. `progress`, if set, is
+    called after each chunk with a dict (episodes, max_episodes, seconds, first_success,
+    best_return)."""
     convergence_tests = ("unchanged", "no-better")
     capabilities = LEARNER_CAPABILITIES
     negative_counts = True             # step 7: "every action negative" violates (not in q-learning)

@@ -2,7 +2,7 @@
 (methods.md section 7), the limit every RL method on that grid can at best reach.
 
 V(k, i) = best value of the rest of the trajectory from state (k, i) over the actions of section
-4.2 (eqs. 19-22, `_grid.action_range`), from V(N-1, 0) = 0 backwards: max of the return (24)
+4.2 (eqs. 19-22, `_actions.action_range`), from V(N-1, 0) = 0 backwards: max of the return (24)
 G = sum_k sd_k, or min of the execution time T = sum_k 2 Delta_k / (sd_k + sd_{k+1}). One pass,
 N * M states, each scanning its range from the top until no lower level can win (`best_step`).
 With terminal = "prior" or "braking" it solves the MDP the learners face (reaching or crossing
@@ -15,15 +15,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import _grid
-from ._grid import LEARNER_CAPABILITIES, posed_mdp
+from . import _actions
+from ._mdp import LEARNER_CAPABILITIES, posed_mdp
 from ._nrt import njit_without_refcounts, without_refcounts
 from .base import Settings, Solution, Solver, failed, register
 
 
 # inlined into `backward_pass` (numba IR, so under its flags, which are action_range's: none): a call
 # would copy the 15 array structures of its arguments each time, 40 ns
-action_range = without_refcounts(_grid.action_range, inline="always")
+action_range = without_refcounts(_actions.action_range, inline="always")
 
 
 @njit(cache=True, inline="always")
@@ -95,9 +95,9 @@ def grid_dp_kernel(s, delta, M, args, T, kT, minimise_time):
         V(k, i) = i delta + max V(k+1, j)                       (return)
         V(k, i) = max [V(k+1, j) - 2 dk / ((i + j) delta)]      (minus the time)
 
-    over the levels j of the action range of (k, i) (`_grid.action_range`), the lowest j on a tie,
+    over the levels j of the action range of (k, i) (`_actions.action_range`), the lowest j on a tie,
     except that a step onto (k+1, T_{k+1}) is valued W(k+1) (the episode ends and follows T, W its
-    value) and preferred on a tie, and steps that cross T are no actions (`_grid.hits_terminal`);
+    value) and preferred on a tie, and steps that cross T are no actions (`_mdp.hits_terminal`);
     states on T have V = W. Returns the level path (empty if (0, 0) cannot reach the end) and its
     value."""
     N = s.size

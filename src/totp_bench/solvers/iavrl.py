@@ -1,4 +1,5 @@
-"""iavrl: the improved action-value function RL of section 5.2 on the grid MDP of `_grid`.
+"""iavrl: the improved action-value function RL of section 5.2 on the grid MDP of the learners
+(`_mdp`, `_actions`, `_qstore`).
 
 The steps of IQL (section 5.1) with two changes. The update is the multi-step action-value
 function (25) (`episode`): after an episode that violates at step K, every step k of it gets
@@ -6,19 +7,47 @@ Q(S_k, A_k) <- R_{k+1} + rho^(K-k) R_{K+1} (rho = 0.8; R of eq. 23, R_{K+1} the 
 successful episode every step gets Q(S_k, A_k) <- R_{k+1} (the text defines (25) for violations
 only; `success_update`). And a state is explored only while its range has untried actions
 (`choose`). Prior Q values +(sd_k + sd_{k+1}) / -1.25 (sd_k + sd_{k+1}) (section 6.1). Step 9
-(`converged`): the exploitation return unchanged over a short window, or the fixed point. The
-readings of the text: docs/rl-readings.md."""
+(`_loop.converged`): the exploitation return no better over a short window, or the fixed point.
+The readings of the text: docs/rl-readings.md.
+
+The steps of section 5.1 as section 5.2 runs them, and the function (module.function) of each:
+
+  step  what                                      function
+  1     N points on the path (4.11)               problem.scenario.discretise (the problem's s)
+  2     the N x M grid (4.12)                     _levels.grid_delta, in _mdp.build_mdp
+  3     prior knowledge: the NIGM trajectory      _mdp._prior_knowledge (_nigm.nigm_kernel,
+        under constant torque, its states         _actions.pair_ok); its prior Q values (6.1)
+        checked by (20)-(21); its terminal set    _loop.begin -> _qstore.set_prior
+  4     (0, 0) the initial state                  iavrl.episode (k, i = 0, 0); _loop.next_episode
+  5     epsilon-greedy over the action range      iavrl.choose (_qstore.pick_untried, _qstore.greedy);
+        (4.2), exploring only while untried       the range _actions.action_range, computed at a
+        actions remain (5.2)                      state's first visit (_qstore.visit)
+  6     reaching or crossing the terminal set     _qstore.transition (_mdp.hits_terminal);
+        ends the episode, then step 8             _loop.explored
+  7     the next state violates (u-interval       _qstore.transition (_qstore.violates)
+        empty, a velocity limit, no action, or
+        every action negative): the episode ends
+  (25)  the multi-step update of every step of    iavrl.episode, at the episode's end (_qstore.set_q)
+        the episode (5.2)
+  8     epsilon = 0: the exploitation and its     iavrl.episode(explore=False) in the kernel;
+        return (24)                               _loop.exploited (_mdp.profile)
+  9     steps 4-8 until the return is no longer   _loop.converged (_loop.window_passed,
+        updated or max_episodes                   _loop.fully_tried); the budget: _loop.next_episode
+  4-9   the loop                                  iavrl_learn_kernel of _kernels.kernels, in chunks
+                                                  (_learn.GridLearner.learn); the final policy
+                                                  iavrl_exploit_kernel (_loop.finished)"""
 
 from collections import namedtuple
 from dataclasses import dataclass
 
 from numba import njit
 
-from ._grid import (ONGOING, SUCCESS, TIES_RANDOM, VIOLATION, greedy, pick_nonnegative, pick_untried, rng_uniform,
-                    set_q, transition)
-from ._learn import (CONV_FIXED_POINT, GridLearner, LearnerSettings, exploited, explored, finished, fully_tried,
-                     next_episode, stop_converged, window_passed)
+from ._kernels import kernels
+from ._learn import GridLearner, LearnerSettings
 from ._nrt import njit_without_refcounts
+from ._qstore import (ONGOING, SUCCESS, TIES_RANDOM, VIOLATION, greedy, pick_nonnegative, pick_untried, set_q,
+                      transition)
+from ._rng import rng_uniform
 from .base import register
 
 Hyper = namedtuple("Hyper", "rho mu p_explore ties exploit_ties explore_untried double_at_K success_bonus")
@@ -67,37 +96,7 @@ def episode(g, hp, run, S, Q, explore, learn):
     return outcome, k
 
 
-@njit(cache=True)
-def converged(run, loop, S):
-    """Step 9: "until the return is no longer updated". CONV_FIXED_POINT: no state of the
-    (successful) exploitation has an untried action left, so IAVRL explores nowhere on it and every
-    later episode repeats it; else the return unchanged (or no better) over `patience` exploitations."""
-    if loop.convergence == CONV_FIXED_POINT:
-        r = run.rec[0]
-        return r.last >= 0 and fully_tried(run.path, r.K, S)
-    return window_passed(run, loop)
-
-
-@njit(cache=True)
-def learn_kernel(g, hp, loop, run, S, Q, n):
-    """Up to n more exploration episodes, each success followed by an exploitation (the loop of `_learn`)."""
-    for _ in range(n):
-        if not next_episode(run, loop, g, Q):
-            return
-        outcome, K = episode(g, hp, run, S, Q, True, True)
-        if explored(run, loop, outcome, K):
-            outcome, K = episode(g, hp, run, S, Q, False, loop.exploit_learns)
-            exploited(run, g, outcome, K)
-            if converged(run, loop, S):
-                stop_converged(run)
-                return
-
-
-@njit(cache=True)
-def exploit_kernel(g, hp, run, S, Q):
-    """The final policy: one exploitation (epsilon = 0) without learning."""
-    outcome, K = episode(g, hp, run, S, Q, False, False)
-    finished(run, g, outcome, K)
+learn_kernel, exploit_kernel = kernels("iavrl", episode)   # steps 4-9 around `episode` (_kernels.kernels)
 
 
 @dataclass

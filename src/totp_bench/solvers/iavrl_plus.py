@@ -2,8 +2,9 @@
 improvement of this project, NOT the paper's algorithm (the faithful one is `iavrl`;
 docs/iavrl-plus.md compares the two with measured numbers).
 
-Same grid MDP, prior knowledge, terminal set, reward and penalty (23), exploitation (step 8) and
-"explore only while untried actions remain" as `iavrl` (`_grid`). What differs:
+Same grid MDP, prior knowledge, terminal set, reward and penalty (23), exploitation (step 8),
+"explore only while untried actions remain" and step-9 tests (`_loop.converged`) as `iavrl` (`_mdp`,
+`_actions`, `_qstore`); it shares no code with iavrl.py. What differs:
 
 - Monotone backup instead of the overwrite of (25): the MDP is deterministic, so the best outcome
   seen after an action is a lower bound of its optimal value and Q(S_k, A_k) <- max(Q, new).
@@ -32,10 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ._grid import ONGOING, SUCCESS, TIES, TIES_HIGHEST, greedy, is_tried, pick_untried, rng_uniform, set_q, transition
-from ._learn import GridLearner, LearnerSettings, exploited, explored, finished, next_episode, stop_converged
-from .iavrl import converged   # step 9: iavrl's tests (no-better by default here: IAVRLPlusSettings)
+from ._kernels import kernels
+from ._learn import GridLearner, LearnerSettings
 from ._nrt import njit_without_refcounts
+from ._qstore import ONGOING, SUCCESS, TIES, TIES_HIGHEST, greedy, is_tried, pick_untried, set_q, transition
+from ._rng import rng_uniform
 from .base import register
 
 EXPLORE_PICKS = (*TIES, "above-best")   # the `explore_pick` settings; TIES_* and then:
@@ -135,26 +137,7 @@ def episode(g, hp, run, S, Q, explore, learn):
     return outcome, k
 
 
-@njit(cache=True)
-def learn_kernel(g, hp, loop, run, S, Q, n):
-    """Up to n more exploration episodes, each success followed by an exploitation (the loop of `_learn`)."""
-    for _ in range(n):
-        if not next_episode(run, loop, g, Q):
-            return
-        outcome, K = episode(g, hp, run, S, Q, True, True)
-        if explored(run, loop, outcome, K):
-            outcome, K = episode(g, hp, run, S, Q, False, False)
-            exploited(run, g, outcome, K)
-            if converged(run, loop, S):
-                stop_converged(run)
-                return
-
-
-@njit(cache=True)
-def exploit_kernel(g, hp, run, S, Q):
-    """The final policy: one exploitation (epsilon = 0) without learning."""
-    outcome, K = episode(g, hp, run, S, Q, False, False)
-    finished(run, g, outcome, K)
+learn_kernel, exploit_kernel = kernels("iavrl_plus", episode)   # steps 4-9 around `episode` (_kernels.kernels)
 
 
 @dataclass

@@ -1,6 +1,7 @@
 """q-learning: classical Q-learning (paper section 3, Algorithm 1, eq. 15) on the grid MDP of the
-learners (`_grid`), the baseline IQL and IAVRL improve on; its update (15), episode and loop serve
-iql too (iql.py), with the two changes of section 5.1 as switches of `Hyper`.
+learners (`_mdp`, `_actions`, `_qstore`), the baseline IQL and IAVRL improve on; its update (15),
+episode and kernels serve iql too (iql.py, a subclass), with the two changes of section 5.1 as
+switches of `Hyper`.
 
 Differences from IQL: no prior knowledge by default (all Q start at zero, Algorithm 1), the
 exploration picks any action of the range (IQL's step 5 neglects negative ones: `choose`) and a
@@ -14,11 +15,11 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from ._grid import (ONGOING, SUCCESS, greedy, max_q, pick_nonnegative, rng_below, rng_uniform, set_q,
-                    transition)
-from ._learn import (GridLearner, LearnerSettings, exploited, explored, finished, next_episode, stop_converged,
-                     window_passed)
+from ._kernels import kernels
+from ._learn import GridLearner, LearnerSettings
 from ._nrt import njit_without_refcounts
+from ._qstore import ONGOING, SUCCESS, greedy, max_q, pick_nonnegative, set_q, transition
+from ._rng import rng_below, rng_uniform
 from .base import register
 
 Hyper = namedtuple("Hyper", "alpha gamma mu p_explore ties exploit_ties neglect_negative negative_counts")
@@ -65,32 +66,7 @@ def episode(g, hp, run, S, Q, explore, learn):
     return outcome, k
 
 
-@njit(cache=True)
-def converged(run, loop):
-    """Step 9 (as IQL's): "the return is no longer updated" over `patience` exploitations."""
-    return window_passed(run, loop)
-
-
-@njit(cache=True)
-def learn_kernel(g, hp, loop, run, S, Q, n):
-    """Up to n more exploration episodes, each success followed by an exploitation (the loop of `_learn`)."""
-    for _ in range(n):
-        if not next_episode(run, loop, g, Q):
-            return
-        outcome, K = episode(g, hp, run, S, Q, True, True)
-        if explored(run, loop, outcome, K):
-            outcome, K = episode(g, hp, run, S, Q, False, loop.exploit_learns)
-            exploited(run, g, outcome, K)
-            if converged(run, loop):
-                stop_converged(run)
-                return
-
-
-@njit(cache=True)
-def exploit_kernel(g, hp, run, S, Q):
-    """The final policy: one exploitation (epsilon = 0) without learning."""
-    outcome, K = episode(g, hp, run, S, Q, False, False)
-    finished(run, g, outcome, K)
+learn_kernel, exploit_kernel = kernels("q_learning", episode)   # steps 4-9 around `episode` (_kernels.kernels)
 
 
 @dataclass
