@@ -10,6 +10,11 @@ class RobotFileError(TotpError):
     """A robot folder, URDF or drive file is missing or malformed."""
 
 
+class PlantFileError(TotpError):
+    """A plant description or model-set file (model/plant_file.py) is missing or malformed, or a
+    plant cannot be built from the robot it names (names the file and the field)."""
+
+
 class PathError(TotpError):
     """A path file is malformed, or the path leaves the workspace / a joint limit (names the s)."""
 

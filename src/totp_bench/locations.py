@@ -8,6 +8,7 @@ path may hold any of:
     robots/NAME/robot.toml    a robot (`--robot NAME`)
     paths/NAME.toml           a path (`--path NAME`)
     solvers/NAME.toml         settings of solver NAME over its defaults ([settings] table)
+    model-sets/NAME.toml      a model set: plants a plan is checked or run on (model/plant_file.py)
 
 The first hit wins, so a user's robot or settings file shadows a shipped one of the same name.
 Every folder of TOTP_BENCH_HOME must exist (a missing one or a file there is a TotpError naming
@@ -24,7 +25,7 @@ from pathlib import Path
 
 from .errors import TotpError
 
-KINDS = ("robots", "paths", "solvers")
+KINDS = ("robots", "paths", "solvers", "model-sets")
 RESULTS = "totp-bench-results"   # the default results folder, in the current directory
 _PACKAGE_DATA: Path | None = None
 
@@ -54,12 +55,12 @@ def home_dirs() -> list[Path]:
         if kind != "folder":
             what = "does not exist" if kind == "missing" else f"is {kind}, not a folder"
             raise TotpError(f"TOTP_BENCH_HOME: {d} {what} (each of its folders, separated by {os.pathsep!r}, "
-                            "must be a folder holding robots/, paths/ or solvers/)")
+                            "must be a folder holding robots/, paths/, solvers/ or model-sets/)")
     return dirs
 
 
 def search_dirs(kind: str) -> list[Path]:
-    """Where data of one kind ("robots", "paths", "solvers") is looked for, first hit first."""
+    """Where data of one kind ("robots", "paths", "solvers", "model-sets") is looked for, first hit first."""
     if kind not in KINDS:
         raise ValueError(f"unknown data kind {kind!r}")
     return [h / kind for h in home_dirs()] + [package_data() / kind]
@@ -136,7 +137,7 @@ def is_dir(path) -> bool:
 
 
 def find(kind: str, name: str) -> Path | None:
-    """The first robot folder (kind "robots") or file NAME.toml ("paths", "solvers") of that name
+    """The first robot folder (kind "robots") or file NAME.toml (the other kinds) of that name
     on the search path, or None. A hit that is not a regular file (a folder NAME.toml, a FIFO
     robot.toml) is a TotpError naming it, not a miss: it would shadow the next folder's file."""
     if not name or "/" in name or "\\" in name or name in (".", ".."):
@@ -148,7 +149,7 @@ def find(kind: str, name: str) -> Path | None:
             return cand
         if file_kind(target) != "missing":
             raise TotpError(not_regular(target, {"robots": "robot file", "paths": "path file",
-                                                 "solvers": "settings file"}[kind]))
+                                                 "solvers": "settings file", "model-sets": "model-set file"}[kind]))
     return None
 
 
