@@ -44,7 +44,9 @@ SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "g
                    "load_time",
                    # learners: the best feasible exploitation seen and its episode (also on a failed "final
                    # exploitation infeasible" row, whose status and reason flag it)
-                   "best_exploitation_return", "best_exploitation_episode"]
+                   "best_exploitation_return", "best_exploitation_episode",
+                   # planning with headroom (lowered limits) or on a model set (robust)
+                   "headroom", "model_set"]
 
 
 @dataclass
@@ -142,6 +144,8 @@ def summary_row(problem, solver, solution, check, cert=None, initial_points=None
         "load_time": load_time,
         "best_exploitation_return": _blank(ex.get("best_exploitation_return")) if rl else "",
         "best_exploitation_episode": _blank(ex.get("best_exploitation_episode")) if rl else "",
+        "headroom": problem.headroom.describe(),
+        "model_set": ", ".join(mc.name for mc in problem.models),
     }
 
 

@@ -20,7 +20,7 @@ from ..solvers import make_solver, solver_class
 
 PROBLEMS = Cache("problems", "the DiscreteProblem of one scenario (its IK: 0.2 s at N = 527)",
                  "the process (a sweep's worker); never in a computation time: a problem is given to a solver", 16)
-_LATER_FIELDS = ("scheme", "certify", "rate", "max_rounds")
+_LATER_FIELDS = ("scheme", "certify", "rate", "max_rounds", "headroom", "model_set")
 
 
 @dataclass(frozen=True)
@@ -40,10 +40,13 @@ class Job:
     certify: float | None = None       # certified refinement tolerance [%] (None: one solve)
     rate: float = 1000.0               # controller rate of the check [Hz]
     max_rounds: int = 10               # certified refinement: solves at most
+    headroom: tuple = (0.0, 0.0)       # (torque, speed) fractions the planning limits are lowered by
+    model_set: str | None = None       # plan robustly on every plant of this model set
 
     def scenario(self) -> Scenario:
         return Scenario(robot=self.robot, path=self.path, torque=self.torque, friction=self.friction,
-                        discretisation=self.discretisation, points=self.points, scheme=self.scheme)
+                        discretisation=self.discretisation, points=self.points, scheme=self.scheme,
+                        headroom=tuple(self.headroom), model_set=self.model_set)
 
     def settings_overrides(self) -> dict:
         ov = dict(self.overrides)
@@ -71,11 +74,11 @@ class Job:
 
 def problem_for(job: Job):
     sc = job.scenario()
-    base_key = (sc.robot, sc.path, sc.discretisation, sc.points, sc.unscaled)
+    base_key = (sc.robot, sc.path, sc.discretisation, sc.points, sc.unscaled, tuple(sc.headroom), sc.model_set)
     full_key = base_key + (sc.torque, sc.friction, sc.scheme)
 
     def make():
-        sibling = next((PROBLEMS.peek(k) for k in PROBLEMS.keys() if k[:5] == base_key), None)
+        sibling = next((PROBLEMS.peek(k) for k in PROBLEMS.keys() if k[:len(base_key)] == base_key), None)
         return sibling.variant(sc.torque, sc.friction, sc.scheme) if sibling is not None else build(sc)
     return PROBLEMS.get(full_key, make)[0]
 

@@ -37,6 +37,24 @@ class Headroom(NamedTuple):
     def describe(self) -> str:
         return "none" if self.none else f"torque={self.torque:g},speed={self.speed:g}"
 
+    @classmethod
+    def parse(cls, text: str, what: str = "--headroom") -> "Headroom":
+        """'torque=0.1,speed=0.05' (either part may be left out; 'none' = no headroom)."""
+        text = (text or "").strip()
+        if text in ("", "none", "0"):
+            return cls()
+        parts = {}
+        for item in text.split(","):
+            key, sep, value = item.partition("=")
+            key = key.strip()
+            if not sep or key not in cls._fields or key in parts:
+                raise ProblemError(f"{what} {text!r}: give torque=F,speed=F (fractions, e.g. torque=0.1,speed=0.05)")
+            try:
+                parts[key] = float(value)
+            except ValueError:
+                raise ProblemError(f"{what} {text!r}: {key}={value.strip()!r} is not a number") from None
+        return cls(**parts).checked(what)
+
 
 @dataclass(frozen=True)
 class ModelCoefficients:

@@ -22,6 +22,8 @@ class Scenario:
     points: int | None = None          # uniform: N; selective: target N (None = PAPER_POINTS)
     unscaled: bool = False             # selective with the paper's raw thresholds (no target)
     scheme: str = "collocation"        # constraint scheme (problem.py): "collocation" or "interpolation"
+    headroom: tuple = (0.0, 0.0)       # (torque, speed) fractions the planning limits are lowered by (models.py)
+    model_set: str | None = None       # plan on every plant of this model set too (robust; model/plant_file.py)
 
 
 def load_scenario_path(robot, path_file):
@@ -44,9 +46,19 @@ def discretise(path, sc: Scenario):
     raise ProblemError(f"unknown discretisation {sc.discretisation!r}; use 'selective' or 'uniform'")
 
 
+def planning_models(robot, model_set):
+    """The plants of `model_set` (a path or name, model/plant_file.find_model_set) as Robot objects;
+    () without a model set."""
+    if model_set is None:
+        return ()
+    from ..model.plant_file import load_model_set
+    from ..model.plants import plants
+    return tuple(plants(robot, load_model_set(model_set, robot)))
+
+
 def build(sc: Scenario, robot=None, path=None):
     """DiscreteProblem of a scenario (robot and path may be passed in to reuse their IK)."""
     robot = robot or load_robot(sc.robot)
     path = path or load_scenario_path(robot, sc.path)
     return build_problem(robot, path, discretise(path, sc), torque=sc.torque, friction=sc.friction,
-                         scheme=sc.scheme)
+                         scheme=sc.scheme, headroom=sc.headroom, models=planning_models(robot, sc.model_set))
