@@ -1,0 +1,27 @@
+"""Closed-loop execution of a trajectory (docs/execution.md): a Robot as the plant (pinocchio
+forward dynamics, its friction, its drives' torque-speed curves), a controller at the control
+rate (feedforward + decentralised PD, or computed torque; zero-order hold or interpolated
+setpoints), fixed-step RK4 at sub-steps of the control period, and the metrics (path error by
+exact projection, orientation and joint errors, saturation, settling, completion).
+
+    ref = reference_from_samples(run(problem, solver, keep_samples=True).check.controller)
+    ex = execute(ref, problem.robot, problem.path, plant=None, settings=ExecutionSettings())
+    ex.metrics["path_error_max_mm"], ex.dataframe()   # the rows of execution.csv
+
+Modules: settings (ExecutionSettings), reference (Reference and its constructors), plant (Plant,
+RK4), controller (gains, setpoints, law), simulate (the time loop, Record), path_error
+(projection), metrics (Execution, metrics, settling), execute (execute, execute_solution)."""
+
+from .controller import Gains, gains, nominal_inertia
+from .execute import execute, execute_solution, measure
+from .metrics import Execution, execution_columns, settling_time
+from .path_error import CurveProjector, PiecewiseProjector, projector
+from .plant import RK4, Plant
+from .reference import Reference, make_reference, reference_from_samples, reference_from_solution, reference_from_table
+from .settings import ExecutionError, ExecutionSettings
+from .simulate import Record, simulate
+
+__all__ = ["CurveProjector", "Execution", "ExecutionError", "ExecutionSettings", "Gains", "PiecewiseProjector", "Plant",
+           "RK4", "Record", "Reference", "execute", "execute_solution", "execution_columns", "gains", "make_reference",
+           "measure", "nominal_inertia", "projector", "reference_from_samples", "reference_from_solution",
+           "reference_from_table", "settling_time", "simulate"]
