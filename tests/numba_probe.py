@@ -5,8 +5,9 @@ first one filled numba's disk cache, "compiled" must be empty (test_numba_cache.
 that compiles again in every process counts its compilation as computation time.
 
 The paths: every registered solver under both constraint schemes (learners on a small grid),
-certified refinement under both schemes, the interior point with its certificate (polish) and the
-independent check."""
+certified refinement under both schemes, the interior point with its certificate (polish), the
+independent check, a robust plan on a model set, and the closed-loop execution (both setpoint
+modes, both controllers)."""
 
 import json
 import sys
@@ -21,6 +22,7 @@ EPISODES = 300
 def run_paths() -> list:
     """Run every path; returns their labels."""
     from totp_bench.evaluation.run import run
+    from totp_bench.execution import ExecutionSettings, execute_solution
     from totp_bench.model import load_robot
     from totp_bench.problem.scenario import Scenario, build, load_scenario_path
     from totp_bench.solvers import REGISTRY, solver_class
@@ -43,6 +45,13 @@ def run_paths() -> list:
         sol = res.solution
         polish(res.problem, sol.sd, sol.sd * 1.5 + 1e-3)
         done.append(f"polish/{scheme}")
+        for setpoints, mode in (("hold", "pd"), ("interpolate", "computed-torque")):
+            execute_solution(res.problem, sol, settings=ExecutionSettings(setpoints=setpoints, mode=mode))
+            done.append(f"execute/{scheme}/{setpoints}/{mode}")
+    robust = build(Scenario(discretisation="uniform", points=POINTS, model_set="plants"), robot=robot, path=path)
+    for name in ("reachability", "ni-like"):
+        run(robust, solver_class(name)())
+        done.append(f"{name}/robust")
     return done
 
 

@@ -203,8 +203,35 @@ def readings_block() -> str:
     return table + _source(path, _commits(pd.read_csv(path)))
 
 
+def execute_block() -> str:
+    """Closed-loop execution (benchmarks/bench_execute.py): the headline, then per mode of
+    reachability on the reference case T, the path error per plant at 1 kHz held setpoints, the
+    worst over the payload set at each controller, and the saturated share."""
+    path = ROOT / "results" / "execute" / "execute.csv"
+    df = pd.read_csv(path)
+    commit = _commits(df)
+    md = (ROOT / "results" / "execute" / "execute.md").read_text()
+    head = next(line for line in md.splitlines() if line.startswith("**Headline"))
+    targets = [line for line in md.splitlines() if line.startswith("- Target at")]
+    ref = df[(df.case == "reference") & (df.solver == "reachability")]
+    payload = ["nominal", "payload -20 %", "payload +20 %"]
+    rows = []
+    for mode in dict.fromkeys(ref["mode"]):
+        m = ref[ref["mode"] == mode]
+        base = m[(m.rate_hz == 1000.0) & (m.setpoints == "hold")].set_index("plant")
+        row = {"mode": mode, "T [s]": base.loc["nominal", "T"]}
+        for plant in base.index:
+            row[f"{plant} [mm]"] = base.loc[plant, "path_error_max_mm"]
+        row["saturated (nominal) [%]"] = 100 * base.loc["nominal", "saturated_share"]
+        for (rate, sp), g in m.groupby(["rate_hz", "setpoints"], sort=False):
+            row[f"worst over payload set, {rate / 1000:g} kHz {sp} [mm]"] = g[g.plant.isin(payload)].path_error_max_mm.max()
+        rows.append(row)
+    text = head + "\n\n" + "\n".join(targets) + "\n\n" + _md(pd.DataFrame(rows), ".4g")
+    return text + _source(path, commit, "; reachability on the reference case, path error max per plant")
+
+
 BLOCKS = {"prior-readings": prior_readings_block, "readings": readings_block, "findings": findings_block, "headline": headline_block, "certify": certify_block,
-          "torque-modes": torque_modes_block, "fresh": fresh_block, "suite": suite_block}
+          "torque-modes": torque_modes_block, "fresh": fresh_block, "suite": suite_block, "execute": execute_block}
 
 
 def render(text: str, where: Path = ROOT / "README.md") -> str:
