@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..problem.bounds import accel_bounds_arrays, far_ok
+from ..problem.bounds import accel_bounds, far_ok
 from ._levels import RANGE_TOL, level_floor
 
 
@@ -86,9 +86,8 @@ def action_range(k, i, s, delta, M, args):
     the state violates (u_lo > u_hi or a velocity limit) or cannot move. Point k+1 = N-1 admits
     only j = 0, and only if sd_min,k+1 = 0. Under the interpolation scheme the range keeps only
     the levels whose step also holds the limits at (k+1, j delta) (far_levels)."""
-    m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln, interp, cL, qL, gL = args
     sd = i * delta
-    lo, hi = accel_bounds_arrays(k, sd, m, c, f, g, qp, qpp, vmax, amax, lw, lT, ln)
+    lo, hi = accel_bounds(k, sd, args)
     if lo > hi:
         return 1, 0
     dk = s[k + 1] - s[k]
@@ -97,11 +96,11 @@ def action_range(k, i, s, delta, M, args):
         return 1, 0
     jlo = level_ceil(math.sqrt(max(0.0, sd * sd + 2.0 * dk * lo)), delta)
     if k + 2 == s.size:
-        if jlo == 0 and (not interp or far_level_ok(k, i, 0, s, delta, args)):
+        if jlo == 0 and (not args.interpolation or far_level_ok(k, i, 0, s, delta, args)):
             return 0, 0
         return 1, 0
     jlo, jhi = max(jlo, 1), min(M, level_floor(math.sqrt(smax2), delta))
-    if interp and jlo <= jhi:
+    if args.interpolation and jlo <= jhi:
         return far_levels(k, i, jlo, jhi, s, delta, args)
     return jlo, jhi
 

@@ -31,7 +31,7 @@ def without_refcounts(fn, **options):
     option of numba's. Not cached itself (the kernel that calls it is).
 
     Why: each call of `_actions.action_range` increments and decrements, atomically, the reference
-    count of each of its 15 arrays (s and the 14 of `args`), and `accel_bounds_arrays` again for
+    count of each of its 15 arrays (s and the 14 of `args`, a KernelArgs), and `accel_bounds_arrays` again for
     its 11: 90 % of the 450 ns a range cost on the reference problem (this machine, 2025)."""
     py = fn.py_func
     env = dict(py.__globals__)
