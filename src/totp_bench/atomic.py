@@ -47,17 +47,22 @@ def write_text(path, text: str):
         fh.write(text)
 
 
-def write_frame(path, frame, exact_columns=(), comments=()):
-    """CSV with 10 significant digits; `exact_columns` (t, s and sd of a trajectory, which a check
-    re-integrates or tests for uniform spacing) with 17, so that they read back bit for bit;
-    `comments`, lines written first, each as '# line' (pandas reads them with comment="#")."""
+def frame_text(frame, exact_columns=(), comments=()) -> str:
+    """The text write_frame writes: CSV with 10 significant digits; `exact_columns` (t, s and sd of
+    a trajectory, which a check re-integrates or tests for uniform spacing) with 17, so that they
+    read back bit for bit; `comments`, lines first, each as '# line' (pandas reads them with
+    comment="#")."""
     frame = frame.copy() if exact_columns else frame
     for col in exact_columns:
         frame[col] = [repr(float(v)) for v in frame[col]]
+    return "".join(f"# {line}\n" for line in comments) + frame.to_csv(index=False, float_format="%.10g")
+
+
+def write_frame(path, frame, exact_columns=(), comments=()):
+    """`frame` as CSV (frame_text), written atomically."""
+    text = frame_text(frame, exact_columns, comments)
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
-        for line in comments:
-            fh.write(f"# {line}\n")
-        frame.to_csv(fh, index=False, float_format="%.10g")
+        fh.write(text)
 
 
 def _unlink(path):

@@ -1,5 +1,5 @@
-"""Command line: `totp-bench run`, `compare`, `reproduce`, `check`, `plot`, `solvers`, `settings`,
-`robots`, `paths`, `check-robot`.
+"""Command line: `totp-bench run`, `compare`, `reproduce`, `check`, `execute`, `plot`, `solvers`,
+`settings`, `robots`, `paths`, `check-robot`.
 
 Every TotpError (bad robot file, unreachable path, unknown solver, bad setting) is printed as one
 clear line on stderr and the command exits with status 2, without a traceback."""
@@ -56,6 +56,39 @@ def add_executability_args(p, sweep=False):
     p.add_argument("--max-rounds", type=int, default=10, help="with --certify: solves at most (default 10)")
 
 
+def add_planning_args(p):
+    p.add_argument("--headroom", default=None, metavar="torque=F,speed=F",
+                   help="plan on limits lowered by these fractions (e.g. torque=0.1,speed=0.05); the check and the "
+                        "certification hold the true limits")
+    p.add_argument("--model-set", default=None, metavar="SET",
+                   help="plan so that the limits hold on every plant of this model set too: a file, a name, or "
+                        "robot (the robot's own plants.toml); the check and --certify then cover every model")
+
+
+def add_execution_args(p, command):
+    """The execution options: of `execute` (command "execute"), or of --execute on run and compare."""
+    if command != "execute":
+        p.add_argument("--execute", action="store_true",
+                       help="after the solve (and certification) execute the trajectory at the check rate in "
+                            "closed loop on the planning robot (docs/execution.md)"
+                            + (": execution.csv, execution.json and figures in the output folder"
+                               if command == "run" else ": execution columns in results.csv"))
+    p.add_argument("--plants", default=None, metavar="SET",
+                   help="execute on every plant of this model set too: a file, a name, or robot (the robot's own "
+                        "plants.toml)")
+    p.add_argument("--mode", default=None, metavar="pd|computed-torque",
+                   help="the controller: pd (default: feedforward + decentralised PD) or computed-torque")
+    p.add_argument("--bandwidth", type=float, default=None, metavar="HZ",
+                   help="position-loop bandwidth [Hz] (default 15; 0 = feedforward only)")
+    p.add_argument("--setpoints", default=None, metavar="hold|interpolate",
+                   help="hold (default: zero-order hold of each tick's command) or interpolate (the drive "
+                        "interpolates the setpoints)")
+    p.add_argument("--substeps", type=int, default=None, metavar="K",
+                   help="RK4 sub-steps per control period (default 8)")
+    p.add_argument("--torque-rate", type=float, default=None, metavar="R",
+                   help="current-loop slew limit in peak torques per second (default: none, an ideal current loop)")
+
+
 def executability_from_args(args):
     """(schemes, certify, rate, max_rounds) validated."""
     import math
@@ -86,7 +119,19 @@ def scenario_from_args(args):
     disc = "uniform" if (points is not None and not selective) else "selective"
     return Scenario(robot=args.robot, path=args.path, torque=args.torque, friction=args.friction,
                     discretisation=disc, points=points, unscaled=args.unscaled,
-                    scheme=getattr(args, "scheme", "collocation"))
+                    scheme=getattr(args, "scheme", "collocation"), headroom=cli_checks.headroom(args),
+                    model_set=model_set_from_args(args))
+
+
+def model_set_from_args(args):
+    """--model-set as the Scenario takes it ("robot": the robot's own plants.toml, by path)."""
+    if getattr(args, "model_set", None) is None:
+        return None
+    from .execution.on_plants import OWN_SET, model_set_path
+    if args.model_set != OWN_SET:
+        return args.model_set
+    from .model.robot_file import load_robot
+    return model_set_path(load_robot(args.robot), args.model_set)
 
 
 def solver_overrides(args, name):
@@ -119,11 +164,16 @@ def cmd_run(args):
     if certify is not None and args.no_check:
         raise TotpError("--certify needs the check: drop --no-check")
     cli_checks.check_run_options(args)
+    request = cli_checks.execution_request(args)
     cli_checks.check_settings_files([args.solver])
     scenario = scenario_from_args(args)
     solver = make_solver(args.solver, solver_overrides(args, args.solver))
     problem = build(scenario)
     cli_checks.check_grid_size(solver, problem)
+    if request is not None:   # the plant set and the settings checked before the solve
+        from .execution import ExecutionSettings, plant_set
+        plants = plant_set(problem.robot, request[1])
+        exec_settings = ExecutionSettings(**request[0])
     from .reports.progress import RunProgress, loading_line
     progress = None if args.no_progress else RunProgress(solver.name, sys.stderr)
     loading = None if args.no_progress else (lambda name: loading_line(name, sys.stderr))
@@ -134,10 +184,38 @@ def cmd_run(args):
         if progress is not None:
             progress.close()
     out = Path(args.out) if args.out else default_results() / "runs" / args.solver
-    write_run(out, result, scenario=vars(scenario))
-    from .reports.console import run_lines
-    print("\n".join(run_lines(result, out, certify)))
-    return 0 if result.solution.ok and result.solution.status != "uncertified" else 1
+    from .execution.on_plants import execute_result
+    exset = execute_result(result, plants, exec_settings, request[1]) if request is not None else None
+    write_run(out, result, scenario=vars(scenario), execution=exset)
+    from .reports.console import execution_lines, run_lines
+    lines = run_lines(result, out, certify)   # its last line: where the files went
+    if exset is not None:
+        lines[-1:-1] = execution_lines(exset)
+    elif request is not None:
+        lines[-1:-1] = [f"execution: {result.row['exec_reason']}"]
+    print("\n".join(lines))
+    executed = request is None or (exset is not None and not exset.failed)
+    return 0 if result.solution.ok and result.solution.status != "uncertified" and executed else 1
+
+
+def cmd_execute(args):
+    from .execution import ExecutionSettings, execute_on_plants, plant_set
+    from .execution.source import load_source
+    from .reports.console import execution_lines
+    from .reports.execution_files import write_execution_files
+    if args.rate is not None:
+        cli_checks.check_rate(args.rate)
+    settings = ExecutionSettings(**cli_checks.execution_options(args))
+    src = load_source(args.target, args.rate)
+    plants = plant_set(src.robot, args.plants)
+    exset = execute_on_plants(src.reference, src.robot, src.path, plants, settings, errors="raise", asked=args.plants)
+    out = Path(args.out) if args.out else src.folder
+    write_execution_files(out, exset, src.describe(), src.path, src.robot)
+    h = src.header
+    print(f"{src.file}: {h.get('solver', '?')} ({h.get('status', '?')}) on {src.robot.name} / {src.path.name}, "
+          f"certified: {h.get('certified', '?')}; reference {src.note}")
+    print("\n".join(execution_lines(exset, out)))
+    return 0
 
 
 def cmd_solvers(args):
@@ -230,10 +308,20 @@ def cmd_compare(args):
     levels = None if args.levels is None else _csv_list(args.levels, int, "--levels")
     points, levels, disc = grid_axes(grids, points, levels, args.selective)
     schemes, certify, rate, max_rounds = executability_from_args(args)
+    request = cli_checks.execution_request(args)
+    headroom = cli_checks.headroom(args)
+    execute = ()
+    if request is not None:   # the plant set checked once, before the sweep
+        from .execution.on_plants import plant_set
+        from .model.robot_file import load_robot
+        ms = plant_set(load_robot(args.robot), request[1])
+        plants = request[1] if ms is None or request[1] == "robot" else str(ms.source.resolve())   # any worker finds it
+        execute = tuple(sorted({**request[0], "plants": plants}.items()))
     grid = CompareGrid(solvers=tuple(names), overrides=per_solver, schemes=tuple(schemes), torques=tuple(torques),
                        frictions=tuple(frictions), points=tuple(points), levels=tuple(levels), discretisation=disc,
                        repeat=args.repeat, robot=args.robot, path=args.path, certify=certify, rate=rate,
-                       max_rounds=max_rounds)
+                       max_rounds=max_rounds, headroom=headroom, model_set=model_set_from_args(args),
+                       execute=execute)
     cli_checks.check_compare_size(grid)
     cli_checks.check_settings_files(names)
     jobs = grid.jobs()
@@ -334,6 +422,8 @@ def build_parser():
                    help="no progress line on stderr while a learner runs (by default: one line rewritten in place "
                         "on a terminal; into a log, a line after 5 s, then at growing intervals up to 60 s)")
     add_executability_args(r)
+    add_planning_args(r)
+    add_execution_args(r, "run")
     r.set_defaults(func=cmd_run)
     s = sub.add_parser("solvers", help="list the registered solvers and what each represents exactly")
     s.set_defaults(func=cmd_solvers)
@@ -360,6 +450,8 @@ def build_parser():
     c.add_argument("--grid", default=None, help="comma-separated NxM (selective N)")
     c.add_argument("--set", action="append", metavar="KEY=VALUE")
     add_executability_args(c, sweep=True)
+    add_planning_args(c)
+    add_execution_args(c, "compare")
     add_sweep_args(c, 1)
     c.set_defaults(func=cmd_compare)
     rp = sub.add_parser("reproduce", help="the paper's Tables 1-4 beside its published numbers")
@@ -384,6 +476,16 @@ def build_parser():
                     help="where the limits count as imposed: each segment's start, or both ends "
                          "(default: the header's, else collocation)")
     ck.set_defaults(func=cmd_check)
+    ex = sub.add_parser("execute", help="execute a run's trajectory in closed loop on the robot and on every plant of "
+                                        "a model set: execution.csv, execution.json, figures (docs/execution.md)")
+    ex.add_argument("target", metavar="RUN_DIR|TRAJECTORY_<rate>hz.csv",
+                    help="a folder written by `totp-bench run`, or a trajectory file with its header")
+    add_execution_args(ex, "execute")
+    ex.add_argument("--rate", type=float, default=None, metavar="HZ",
+                    help="controller rate [Hz] (default: the file's; a run folder's trajectory.csv is resampled "
+                         "at another rate)")
+    ex.add_argument("--out", default=None, help="output folder (default: the run folder, or the file's folder)")
+    ex.set_defaults(func=cmd_execute)
     pl = sub.add_parser("plot", help="regenerate the figures of a results folder without re-solving")
     pl.add_argument("results")
     pl.set_defaults(func=cmd_plot)

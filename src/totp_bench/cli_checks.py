@@ -132,3 +132,44 @@ def check_reproduce_size(table, repeat, grids, points):
     from .experiments.validate import check_job_count
     one, two = (len(paper.jobs_for(table, r, grids, points)) for r in (1, 2))
     check_job_count(one + (repeat - 1) * (two - one), f"reproduce {table} --repeat {repeat}")
+
+
+EXECUTION_OPTIONS = {"mode": "--mode", "bandwidth": "--bandwidth", "setpoints": "--setpoints",
+                     "substeps": "--substeps", "torque_rate": "--torque-rate"}   # ExecutionSettings field -> option
+
+
+def execution_options(args) -> dict:
+    """The execution settings given (ExecutionSettings fields -> values), each checked by
+    ExecutionSettings and refused as one line naming its option."""
+    from .execution.settings import ExecutionError, ExecutionSettings
+    given = {k: getattr(args, k) for k in EXECUTION_OPTIONS if getattr(args, k, None) is not None}
+    for key, val in given.items():
+        try:
+            ExecutionSettings(**{key: val})
+        except ExecutionError as exc:
+            why = str(exc).split(": ", 1)[-1]
+            raise TotpError(f"{EXECUTION_OPTIONS[key]} {val:g}: {why}" if isinstance(val, float) else
+                            f"{EXECUTION_OPTIONS[key]} {val}: {why}") from None
+    return given
+
+
+def execution_request(args):
+    """`run` and `compare`: (settings, plants) of --execute (None without it); an execution option
+    without --execute is refused (it would be ignored)."""
+    if not args.execute:
+        stray = [opt for key, opt in (*EXECUTION_OPTIONS.items(), ("plants", "--plants"))
+                 if getattr(args, key, None) is not None]
+        if stray:
+            raise TotpError(f"{stray[0]} sets how the trajectory is executed in closed loop: add --execute "
+                            "(or drop it)")
+        return None
+    if getattr(args, "no_check", False):
+        raise TotpError("--execute runs the trajectory of the check at the controller rate: drop --no-check")
+    return execution_options(args), args.plants
+
+
+def headroom(args) -> tuple:
+    """--headroom torque=F,speed=F as the (torque, speed) pair of a Scenario (problem.models.Headroom)."""
+    from .problem.models import Headroom
+    text = getattr(args, "headroom", None)
+    return tuple(Headroom.parse(text)) if text is not None else (0.0, 0.0)

@@ -47,6 +47,14 @@ SUMMARY_COLUMNS = ["solver", "robot", "path", "torque", "friction", "points", "g
                    "best_exploitation_return", "best_exploitation_episode",
                    # planning with headroom (lowered limits) or on a model set (robust)
                    "headroom", "model_set"]
+# the closed-loop execution of the run (--execute; execution/on_plants.py): blank without one. exec_plant is the
+# plant of the largest path error; every other figure is the worst over the plants executed (the nominal one
+# included); exec_settling_time and exec_completion_time are inf when a plant did not settle in the window
+EXECUTION_COLUMNS = ["exec_plant", "exec_path_error_max_mm", "exec_path_error_nominal_mm", "exec_path_error_rms_mm",
+                     "exec_orientation_error_max_deg", "exec_saturated_share", "exec_worst_demand_pct",
+                     "exec_settling_time", "exec_completion_time", "exec_plants", "exec_rate_hz", "exec_mode",
+                     "exec_setpoints", "exec_reason"]
+SUMMARY_COLUMNS += EXECUTION_COLUMNS
 
 
 @dataclass
@@ -146,6 +154,7 @@ def summary_row(problem, solver, solution, check, cert=None, initial_points=None
         "best_exploitation_episode": _blank(ex.get("best_exploitation_episode")) if rl else "",
         "headroom": problem.headroom.describe(),
         "model_set": ", ".join(mc.name for mc in problem.models),
+        **{c: "" for c in EXECUTION_COLUMNS},
     }
 
 

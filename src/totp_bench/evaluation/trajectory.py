@@ -51,6 +51,9 @@ def trajectory(problem, s, sd) -> Trajectory:
     return Trajectory(t, s, sd, sdd, q, qd, qdd, tau, robot.torque_limits(qd, problem.torque))
 
 
+EXACT_COLUMNS = ("t", "s", "sd")   # written to 17 digits in the trajectory files (atomic.frame_text)
+
+
 def trajectory_columns(n: int):
     cols = ["t", "s", "sd", "sdd"]
     for name in ("q", "qd", "qdd", "tau", "tau_max"):

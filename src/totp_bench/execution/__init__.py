@@ -10,18 +10,23 @@ exact projection, orientation and joint errors, saturation, settling, completion
 
 Modules: settings (ExecutionSettings), reference (Reference and its constructors), plant (Plant,
 RK4), controller (gains, setpoints, law), simulate (the time loop, Record), path_error
-(projection), metrics (Execution, metrics, settling), execute (execute, execute_solution)."""
+(projection), metrics (Execution, metrics, settling), execute (execute, execute_solution), on_plants
+(execute_on_plants: the nominal plant and every plant of a model set, ExecutionSet), source (what
+`totp-bench execute` reads: a run folder or a trajectory file)."""
 
 from .controller import Gains, gains, nominal_inertia
 from .execute import execute, execute_solution, measure
 from .metrics import Execution, execution_columns, settling_time
 from .path_error import CurveProjector, PiecewiseProjector, projector
 from .plant import RK4, Plant
-from .reference import Reference, make_reference, reference_from_samples, reference_from_solution, reference_from_table
+from .on_plants import ExecutionSet, PlantRun, execute_on_plants, plant_set
+from .reference import (Reference, make_reference, reference_as_written, reference_from_samples,
+                        reference_from_solution, reference_from_table)
 from .settings import ExecutionError, ExecutionSettings
 from .simulate import Record, simulate
 
-__all__ = ["CurveProjector", "Execution", "ExecutionError", "ExecutionSettings", "Gains", "PiecewiseProjector", "Plant",
-           "RK4", "Record", "Reference", "execute", "execute_solution", "execution_columns", "gains", "make_reference",
-           "measure", "nominal_inertia", "projector", "reference_from_samples", "reference_from_solution",
+__all__ = ["CurveProjector", "Execution", "ExecutionError", "ExecutionSet", "ExecutionSettings", "Gains",
+           "PiecewiseProjector", "Plant", "PlantRun", "RK4", "Record", "Reference", "execute", "execute_on_plants",
+           "execute_solution", "execution_columns", "gains", "make_reference", "measure", "nominal_inertia",
+           "plant_set", "projector", "reference_as_written", "reference_from_samples", "reference_from_solution",
            "reference_from_table", "settling_time", "simulate"]

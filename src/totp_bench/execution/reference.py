@@ -110,6 +110,21 @@ def reference_from_table(table, n: int, rate=None) -> Reference:
     return make_reference(a[:, 0], a[:, 1], block(0), block(1), block(2), block(3), rate)
 
 
+def reference_as_written(samples, n: int) -> Reference:
+    """The reference a drive reads from trajectory_<rate>hz.csv: the checker's controller-rate
+    samples formatted as that file is written (atomic.frame_text: t, s, sd to 17 digits, the rest
+    to 10) and read back. `run --execute`, `compare --execute` and `totp-bench execute` of the run
+    folder therefore execute the same numbers, bit for bit."""
+    import io
+
+    import pandas as pd
+
+    from ..atomic import frame_text
+    from ..evaluation.trajectory import EXACT_COLUMNS, controller_table, trajectory_columns
+    frame = pd.DataFrame(controller_table(samples), columns=trajectory_columns(n))
+    return reference_from_table(pd.read_csv(io.StringIO(frame_text(frame, EXACT_COLUMNS)), comment="#"), n)
+
+
 def reference_from_solution(problem, solution, rate=1000.0) -> Reference:
     """The checker's samples of a solution at `rate` (checker.check_solution, keep_samples)."""
     from ..evaluation.checker import check_solution

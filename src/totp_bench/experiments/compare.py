@@ -47,6 +47,9 @@ class CompareGrid:
     certify: float | None = None
     rate: float = 1000.0
     max_rounds: int = 10
+    headroom: tuple = (0.0, 0.0)     # (torque, speed) fractions the planning limits are lowered by
+    model_set: str | None = None     # plan on every plant of this model set too
+    execute: tuple = ()              # the closed-loop execution of every run (Job.execute), () : none
 
     def _levels_of(self, name):
         return self.levels if REGISTRY[name].capabilities.grid else (None,)
@@ -61,7 +64,8 @@ class CompareGrid:
         return [Job(name, robot=self.robot, path=self.path, torque=torque, friction=friction,
                     discretisation=self.discretisation, points=pts, levels=M, seed=r,
                     overrides=self.overrides[name], tag="compare", scheme=scheme, certify=self.certify,
-                    rate=self.rate, max_rounds=self.max_rounds)
+                    rate=self.rate, max_rounds=self.max_rounds, headroom=tuple(self.headroom),
+                    model_set=self.model_set, execute=tuple(self.execute))
                 for name in self.solvers for scheme in self.schemes for torque in self.torques
                 for friction in self.frictions for pts in self.points for M in self._levels_of(name)
                 for r in range(self.repeat)]

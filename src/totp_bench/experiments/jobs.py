@@ -20,7 +20,7 @@ from ..solvers import make_solver, solver_class
 
 PROBLEMS = Cache("problems", "the DiscreteProblem of one scenario (its IK: 0.2 s at N = 527)",
                  "the process (a sweep's worker); never in a computation time: a problem is given to a solver", 16)
-_LATER_FIELDS = ("scheme", "certify", "rate", "max_rounds", "headroom", "model_set")
+_LATER_FIELDS = ("scheme", "certify", "rate", "max_rounds", "headroom", "model_set", "execute")
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,8 @@ class Job:
     max_rounds: int = 10               # certified refinement: solves at most
     headroom: tuple = (0.0, 0.0)       # (torque, speed) fractions the planning limits are lowered by
     model_set: str | None = None       # plan robustly on every plant of this model set
+    execute: tuple = ()                # sorted (key, value) pairs: the closed-loop execution after the solve (the
+                                       # ExecutionSettings fields given and "plants", the plant set or None); () none
 
     def scenario(self) -> Scenario:
         return Scenario(robot=self.robot, path=self.path, torque=self.torque, friction=self.friction,
@@ -114,6 +116,29 @@ def change_points(episode, ret):
     return episode[keep], ret[keep]
 
 
+def execution_columns(job: Job, res) -> dict:
+    """The execution columns of a job's row (Job.execute; execution/on_plants.py). Never raises: an
+    execution that cannot run (no trajectory, a plant set that no longer loads, too few sub-steps)
+    leaves the figures blank and says why in exec_reason; a plant that fails is named there and the
+    other plants' figures are kept."""
+    from ..errors import TotpError
+    from ..execution import ExecutionSettings, execute_on_plants, reference_as_written
+    from ..execution.on_plants import blank_columns
+    if not (res.solution.ok and res.check is not None and res.check.controller is not None):
+        return blank_columns(f"not run: no trajectory (status {res.solution.status})")
+    try:
+        opts = dict(job.execute)
+        plants = opts.pop("plants", None)
+        ref = reference_as_written(res.check.controller, res.problem.n)
+        exset = execute_on_plants(ref, res.problem.robot, res.problem.path, plants, ExecutionSettings(**opts),
+                                  errors="record")
+        return exset.columns()
+    except TotpError as exc:
+        return blank_columns(f"not run: {exc}")
+    except Exception as exc:  # noqa: BLE001 - an execution bug must not end a sweep
+        return blank_columns(f"not run: {type(exc).__name__}: {exc}")
+
+
 def run_job(job: Job, check: bool = True):
     """Returns (row, arrays). Arrays: s, sd, mvc, and the learning curve where there is one."""
     t0 = time.perf_counter()
@@ -122,8 +147,11 @@ def run_job(job: Job, check: bool = True):
         solver = make_solver(job.solver, job.settings_overrides())
     except Exception as exc:  # bad scenario or settings: a failed row, the sweep goes on
         return failed_row(job, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0), {}
-    res = run(problem, solver, check=check, rate=job.rate, certify=job.certify, max_rounds=job.max_rounds)
+    res = run(problem, solver, check=check, rate=job.rate, certify=job.certify, max_rounds=job.max_rounds,
+              keep_samples=bool(job.execute))
     row = {**res.row, **_meta(job, res.settings)}
+    if job.execute:
+        row.update(execution_columns(job, res))
     arrays = {"s": res.solution.s, "sd": res.solution.sd}
     try:
         arrays["mvc"] = res.problem.mvc   # the refined problem's, when certification added points

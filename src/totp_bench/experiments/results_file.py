@@ -24,7 +24,11 @@ COUNTS = {"points": 1, "grid_m": 1, "final_points": 1, "initial_points": 1,     
           "best_exploitation_episode": 0}
 NUMBERS = ("execution_time", "return", "computation_time", "max_violation_pct", "max_grid_violation_pct",
            "build_time", "solve_time", "check_rate_hz", "certify_tolerance_pct", "execution_time_uncertified",
-           "load_time", "best_exploitation_return")
+           "load_time", "best_exploitation_return",
+           # the closed-loop execution (compare --execute); settling and completion may be inf (not settled)
+           "exec_path_error_max_mm", "exec_path_error_nominal_mm", "exec_path_error_rms_mm",
+           "exec_orientation_error_max_deg", "exec_saturated_share", "exec_worst_demand_pct", "exec_settling_time",
+           "exec_completion_time", "exec_rate_hz")
 JOB_FIELDS = {f.name for f in dataclasses.fields(Job)}
 
 

@@ -31,7 +31,8 @@ def validate_jobs(jobs):
     problems = {}
     for job in jobs:
         sc = job.scenario()
-        key = (sc.robot, sc.path, sc.discretisation, sc.points, sc.torque, sc.friction, sc.scheme)
+        key = (sc.robot, sc.path, sc.discretisation, sc.points, sc.torque, sc.friction, sc.scheme, tuple(sc.headroom),
+               sc.model_set)
         if key not in problems:
             try:
                 problems[key] = problem_for(job)

@@ -74,3 +74,32 @@ def sweep_line(title, store, figures):
     ok = store.frame["status"].isin(["optimal", "feasible"]).sum()
     return (f"{title}: {len(store.frame)} runs ({ok} ok) in {store.outdir}/results.csv; "
             f"report.md and {len(figures)} figures written")
+
+
+
+def execution_lines(exset, out=None):
+    """What `totp-bench execute` and `run --execute` print (execution/on_plants.ExecutionSet): the
+    settings, one line per plant (path error max / RMS, saturated share, worst demand over a limit,
+    settling and completion time), the worst plant, where the files went."""
+    st, ref = exset.settings, exset.reference
+    lines = [f"execution: {st.mode}, {st.bandwidth:g} Hz loop, {st.setpoints} setpoints, {ref.rate:g} Hz, "
+             f"{st.substeps} sub-steps" + (f", torque rate {st.torque_rate:g} /s" if st.torque_rate else "")
+             + f"; T = {ref.T:.6f} s, settle window {st.settle_window:g} s"]
+    width = max(LABEL, *(len(r.name) + 2 for r in exset.runs))
+    for r in exset.runs:
+        label = f"  {r.name:<{width}}"
+        if not r.ok:
+            lines.append(f"{label}failed: {r.reason}")
+            continue
+        m = r.metrics
+        lines.append(f"{label}path error max {m['path_error_max_mm']:.4g} mm, RMS {m['path_error_rms_mm']:.4g} mm; "
+                     f"saturated {100 * m['saturated_share']:.1f} % of ticks; worst demand "
+                     f"{m['worst_demand_pct']:+.1f} % (joint {m['worst_demand_joint']}); "
+                     + (f"not settled within the {st.settle_window:g} s window" if m["settling_time"] is None else
+                        f"settling {m['settling_time']:.3f} s, completion {m['completion_time']:.3f} s"))
+    worst = exset.worst
+    if worst is not None and len(exset.runs) > 1:
+        lines.append(_line("worst plant", f"{worst.name} ({worst.metrics['path_error_max_mm']:.4g} mm)"))
+    if out is not None:
+        lines.append(_line("written to", str(out)))
+    return lines

@@ -313,4 +313,6 @@ def job_problem(job_json):
     from ..experiments.jobs import Job, problem_for
     d = json.loads(job_json)
     d["overrides"] = tuple(sorted(json.loads(d.get("overrides") or "{}").items()))
+    d["headroom"] = tuple(d.get("headroom") or (0.0, 0.0))
+    d["execute"] = tuple(tuple(kv) for kv in d.get("execute") or ())
     return problem_for(Job(**d))

@@ -4,7 +4,7 @@ per scenario and grid (each preceded by a one-line title), then known limitation
 from ..errors import RobotFileError
 from ..model.robot_file import load_robot
 from .markdown import header, table
-from .tables import scenario_tables
+from .tables import has_execution, scenario_tables
 
 GSK_NOTE = ("a GSK-RB03A1-*class* model assembled from public data (reference sheet), not the paper's "
             "identified robot: absolute execution times and returns differ from the paper's; compare "
@@ -27,6 +27,13 @@ LIMITATIONS = """- Every solver of a table solves the same discrete model, its s
   were MATLAB R2018b on an i7 at 3.4 GHz. "time min/median/max" are over a variant's ok runs,
   "time median, failed runs" over its failed ones; episodes are means over every run that has
   one, returns and execution times over the ok runs.
+"""
+EXECUTION_NOTE = """- With `--execute` (the "exec" columns; docs/execution.md) each run's trajectory at the check
+  rate is run in closed loop (by default PD on the nominal model, 15 Hz, zero-order hold) on the
+  planning robot and on every plant of `--plants`: "exec path error max" is the largest distance
+  of the tool from the path over the plants and the variant's runs, "exec worst plant" the plant
+  it came from; the saturated share, worst demand over a limit and settling time are each the
+  worst over them (settling inf: a plant did not settle within the window).
 """
 
 
@@ -56,4 +63,5 @@ def sweep_report(frame, title="totp-bench comparison", meta=None) -> str:
 def limitations(frame) -> str:
     """The known-limitations section: one line per robot of the results, then the general ones."""
     robots = sorted(frame["robot"].dropna().astype(str).unique()) if "robot" in frame else []
-    return "## Known limitations\n\n" + "\n".join(x for x in (robot_notes(robots), LIMITATIONS) if x)
+    execution = EXECUTION_NOTE if has_execution(frame) else ""
+    return "## Known limitations\n\n" + "\n".join(x for x in (robot_notes(robots), LIMITATIONS + execution) if x)

@@ -2,7 +2,7 @@
 point), trajectory_<rate>hz.csv (one row per controller sample: the file a drive is given; both
 trajectory files start with the '#' header of evaluation/trajectory.py),
 summary.md, learning_curve.csv (learners), run.json (settings, seeds, versions, check,
-certification rounds).
+certification rounds); with --execute the execution files (execution_files.py).
 
 Everything is rendered in memory first, then each file is written atomically, so an interrupted
 or failed run leaves complete files or none."""
@@ -14,9 +14,9 @@ import pandas as pd
 
 from .. import __version__
 from ..evaluation.checker import EXECUTABLE_TOL_PCT
-from ..evaluation.run import SUMMARY_COLUMNS
-from ..evaluation.trajectory import (UNITS, controller_name, controller_table, header_lines, joint_types, trajectory,
-                                     trajectory_columns, trajectory_table)
+from ..evaluation.run import EXECUTION_COLUMNS, SUMMARY_COLUMNS
+from ..evaluation.trajectory import (EXACT_COLUMNS, UNITS, controller_name, controller_table, header_lines, joint_types,
+                                     trajectory, trajectory_columns, trajectory_table)
 from ..model.path_file import find_path_file
 from ..provenance import provenance
 from ..atomic import discard, together, write_frame, write_text
@@ -27,7 +27,10 @@ def summary_markdown(row: dict, result, prov: dict) -> str:
     pr = result.problem
     lines = [f"# totp-bench run: {row['solver']} on {row['robot']} / {row['path']}", ""]
     lines += ["| field | value |", "|---|---|"]
+    executed = row.get("exec_plants", "") != ""
     for key in SUMMARY_COLUMNS:
+        if key in EXECUTION_COLUMNS and not executed:
+            continue
         lines.append(f"| {key} | {fmt(row.get(key, ''))} |")
     lines += ["", "## Discretisation", "",
               f"{pr.disc.kind}, {pr.N} points"
@@ -91,12 +94,33 @@ def trajectory_header(result, scenario: dict | None, kind: str, rows: int):
     return header_lines({k: v for k, v in fields.items() if v is not None})
 
 
-def write_run(outdir, result, scenario: dict | None = None):
+def execution_info(result, outdir=None) -> dict:
+    """execution.json's "source" for the execution of a run (run --execute)."""
+    pr, row, cert = result.problem, result.row, result.certification
+    name = controller_name(result.check.rate) if result.check is not None else ""
+    return {"file": str(outdir / name) if outdir is not None and name else name, "made_by": row["solver"],
+            "status": result.solution.status, "robot": pr.robot.name, "path": pr.path.name, "torque": pr.torque,
+            "friction": pr.friction, "scheme": pr.scheme,
+            "certified": ("yes" if cert.certified else "no") if cert else "not asked",
+            "reference": f"{name} as written (run --execute)"}
+
+
+def write_run(outdir, result, scenario: dict | None = None, execution=None):
     """Write every file of one run into outdir, all or nothing (atomic.together: a full disk leaves
-    the folder as it was, and says so); returns the list of paths written."""
+    the folder as it was, and says so); with `execution` (execution.on_plants.ExecutionSet, run
+    --execute) its files too (execution_files.py), else an earlier execution's files are removed.
+    Returns the list of paths written."""
     from pathlib import Path
-    with together(Path(outdir)):
-        return _write_run(Path(outdir), result, scenario)
+    from .execution_files import discard_execution_files, write_execution_files
+    outdir = Path(outdir)
+    with together(outdir):
+        written = _write_run(outdir, result, scenario)
+        if execution is None:
+            discard_execution_files(outdir)
+        else:
+            written += write_execution_files(outdir, execution, execution_info(result, outdir),
+                                             result.problem.path, result.problem.robot)
+        return written
 
 
 def _write_run(outdir, result, scenario):
@@ -131,7 +155,7 @@ def _write_run(outdir, result, scenario):
         traj = name.startswith("trajectory")
         head = trajectory_header(result, scenario, "grid" if name == "trajectory.csv" else "samples", len(frame)) \
             if traj else ()
-        write_frame(outdir / name, frame, exact_columns=("t", "s", "sd") if traj else (), comments=head)
+        write_frame(outdir / name, frame, exact_columns=EXACT_COLUMNS if traj else (), comments=head)
         written.append(outdir / name)
     for name, text in texts.items():
         write_text(outdir / name, text)

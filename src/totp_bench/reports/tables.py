@@ -7,6 +7,8 @@ import numpy as np
 import pandas as pd
 
 EPISODE_COLS = ("first_success_episode", "convergence_episode")   # means over every run that has one
+EXEC_NUMBERS = ("exec_path_error_max_mm", "exec_path_error_nominal_mm", "exec_path_error_rms_mm",
+                "exec_saturated_share", "exec_worst_demand_pct", "exec_settling_time", "exec_completion_time")
 SCENARIO_KEYS = ["robot", "path", "torque", "friction", "discretisation", "points", "scheme"]
 
 
@@ -28,7 +30,7 @@ def prepare(frame: pd.DataFrame) -> pd.DataFrame:
     df = frame.copy()
     for col in ("execution_time", "return", "computation_time", "first_success_episode", "convergence_episode",
                 "max_violation_pct", "max_grid_violation_pct", "points", "grid_m", "final_points",
-                "execution_time_uncertified", "certify_tolerance_pct"):
+                "execution_time_uncertified", "certify_tolerance_pct", *EXEC_NUMBERS):
         if col in df:
             df[col] = _num(df[col])
     if "scheme" not in df:   # results from before the interpolation scheme
@@ -107,8 +109,31 @@ def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
             "certification cost % of T": (100 * (ok.execution_time / ok.execution_time_uncertified - 1)).mean()
             if "execution_time_uncertified" in g and len(ok) and ok.certify_tolerance_pct.notna().any() else np.nan,
             "reason": _reasons(g.loc[~g.ok, "reason"]),
+            **(execution_cells(g) if has_execution(df) else {}),
         })
     return pd.DataFrame(rows)
+
+
+def has_execution(df: pd.DataFrame) -> bool:
+    """Whether any run of the results was executed in closed loop (compare --execute)."""
+    return "exec_plants" in df and bool((df["exec_plants"].fillna("").astype(str).str.strip() != "").any())
+
+
+def execution_cells(g: pd.DataFrame) -> dict:
+    """A variant's execution columns (execution/on_plants.py): each the worst over its executed
+    runs (the row's figures are already the worst over the plants), the plant of the largest path
+    error, and why an execution did not run or a plant failed."""
+    done = g[g.exec_path_error_max_mm.notna()] if "exec_path_error_max_mm" in g else g.iloc[:0]
+    worst = done.loc[done.exec_path_error_max_mm.idxmax()] if len(done) else None
+    top = lambda col, k=1.0: k * done[col].max() if len(done) and done[col].notna().any() else np.nan  # noqa: E731
+    reasons = g["exec_reason"].fillna("").astype(str) if "exec_reason" in g else pd.Series([], dtype=str)
+    return {"exec path error max [mm]": top("exec_path_error_max_mm"),
+            "exec worst plant": "" if worst is None else str(worst.exec_plant),
+            "exec path error nominal [mm]": top("exec_path_error_nominal_mm"),
+            "exec saturated %": top("exec_saturated_share", 100.0),
+            "exec worst demand %": top("exec_worst_demand_pct"),
+            "exec settling [s]": top("exec_settling_time"),
+            "exec reason": _reasons(reasons[reasons != ""])}
 
 
 def scenario_tables(frame: pd.DataFrame):
