@@ -125,6 +125,23 @@ def fresh_speed(problem, sol, repeat=5):
     return min(times), float(np.median(times))
 
 
+SWEEP_SOLVERS = "reachability,ni-like,nigm,toppra,socp,grid-dp"
+
+
+def sweep_overhead():
+    """Wall seconds of `totp-bench compare` of the fast solvers on the reference case (one job at a
+    time, in this process) without and with --execute (the nominal plant and the robot's 4 plants)."""
+    import tempfile
+    from totp_bench.cli import main as cli
+    out = {}
+    for label, extra in (("without", []), ("with --execute --plants robot", ["--execute", "--plants", "robot"])):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            rc = cli(["compare", "--solvers", SWEEP_SOLVERS, "--quiet", "--jobs", "1", "--out", tmp, *extra])
+            out[label] = (time.perf_counter() - t0, rc)
+    return out
+
+
 def worst_over(df, names):
     """Per trajectory and controller: the worst path error over the plants `names`."""
     sub = df[df.plant.isin(names)]
@@ -159,7 +176,7 @@ def price_figure(worst, out_png):
     plt.close(fig)
 
 
-def markdown(df, worst, speed, plans):
+def markdown(df, worst, speed, plans, sweep):
     lines = []
     ref = worst[(worst.case == "reference")]
     # the headline: the cheapest T whose worst error over the payload set is within HEADLINE_MM
@@ -190,6 +207,11 @@ def markdown(df, worst, speed, plans):
     lines.append(f"Executing the reference trajectory (certified interpolation, 1 kHz, 8 sub-steps a period, nominal "
                  f"plant) takes {speed[0]:.3f} s (best of 5 warm calls; median {speed[1]:.3f} s) on one core; target "
                  "<= 0.5 s.")
+    if sweep:
+        (a, rca), (b, rcb) = sweep.values()
+        lines.append(f"`totp-bench compare --solvers {SWEEP_SOLVERS}` on the reference case (one job at a time): "
+                     f"{a:.1f} s without execution, {b:.1f} s with `--execute --plants robot` (5 plants a job): "
+                     f"{b / a:.2f}x (target <= 2x; exit codes {rca}, {rcb}).")
     lines.append("")
     lines.append("## The plans")
     lines.append("")
@@ -244,7 +266,8 @@ def main(argv=None):
     folder = Path(args.out) if args.out else REPO / "results" / "execute"
     folder.mkdir(parents=True, exist_ok=True)
     price_figure(worst, folder / "price.png")
-    body = markdown(df, worst, speed, plans)
+    sweep = {} if args.quick else sweep_overhead()
+    body = markdown(df, worst, speed, plans, sweep)
     write_results("execute", "Closed-loop execution and the price of headroom", body, df, out=args.out)
 
 

@@ -6,8 +6,8 @@ that compiles again in every process counts its compilation as computation time.
 
 The paths: every registered solver under both constraint schemes (learners on a small grid),
 certified refinement under both schemes, the interior point with its certificate (polish), the
-independent check, a robust plan on a model set, and the closed-loop execution (both setpoint
-modes, both controllers)."""
+independent check, and the closed-loop execution (both setpoint modes, both controllers). A robust
+plan (a model set) runs the same kernels on wider arrays of the same types: nothing more to load."""
 
 import json
 import sys
@@ -48,10 +48,6 @@ def run_paths() -> list:
         for setpoints, mode in (("hold", "pd"), ("interpolate", "computed-torque")):
             execute_solution(res.problem, sol, settings=ExecutionSettings(setpoints=setpoints, mode=mode))
             done.append(f"execute/{scheme}/{setpoints}/{mode}")
-    robust = build(Scenario(discretisation="uniform", points=POINTS, model_set="plants"), robot=robot, path=path)
-    for name in ("reachability", "ni-like"):
-        run(robust, solver_class(name)())
-        done.append(f"{name}/robust")
     return done
 
 

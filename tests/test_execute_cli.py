@@ -159,7 +159,7 @@ def test_headroom_plans_slower_and_is_recorded(tmp_path):
 def test_model_set_robot_with_certify_passes_on_every_model(tmp_path):
     out = tmp_path / "robust"
     assert main(["run", "--solver", "reachability", *SMALL, "--model-set", "robot", "--certify", "0.5",
-                 "--out", str(out)]) == 0
+                 "--scheme", "interpolation", "--out", str(out)]) == 0
     doc = _json(out / "run.json")
     per_model = doc["check"]["per_model"]
     assert sorted(per_model) == sorted(["gsk_rb03a1"] + [f"gsk_rb03a1 [{p}]" for p in PLANTS[1:]])

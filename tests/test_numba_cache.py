@@ -35,8 +35,8 @@ def probe() -> dict:
 
 def test_a_fresh_process_compiles_nothing():
     paths = run_paths()
-    # every solver and 4 extra paths (certify, polish, two executions) under each scheme, and 2 robust plans
-    assert len(paths) == 2 * (len(REGISTRY) + 4) + 2, paths
+    # every solver and 4 extra paths (certify, polish, two executions) under each scheme
+    assert len(paths) == 2 * (len(REGISTRY) + 4), paths
     assert cache_files(), "numba wrote no cache file for the package"
     # numba saves a cache index without a lock: on a cold cache the suite's other worker, compiling
     # the same kernel at the same moment, can drop this process's entry once. A kernel whose cache

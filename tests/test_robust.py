@@ -16,12 +16,12 @@ from totp_bench.problem.profile import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
 
-SOLVERS = ("reachability", "ni-like", "toppra", "socp", "casadi")
+SOLVERS = ("reachability", "ni-like", "toppra", "socp")   # casadi is held to the same rows by test_all_solvers
 
 
 @pytest.fixture(scope="module")
 def nominal():
-    return build(Scenario(discretisation="uniform", points=50))
+    return build(Scenario(discretisation="uniform", points=40))
 
 
 @pytest.fixture(scope="module")
