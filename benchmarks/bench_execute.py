@@ -134,7 +134,8 @@ def sweep_overhead():
     import tempfile
     from totp_bench.cli import main as cli
     out = {}
-    for label, extra in (("without", []), ("with --execute --plants robot", ["--execute", "--plants", "robot"])):
+    for label, extra in (("without", []), ("with --execute", ["--execute"]),
+                         ("with --execute --plants robot", ["--execute", "--plants", "robot"])):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             rc = cli(["compare", "--solvers", SWEEP_SOLVERS, "--quiet", "--jobs", "1", "--out", tmp, *extra])
@@ -208,10 +209,11 @@ def markdown(df, worst, speed, plans, sweep):
                  f"plant) takes {speed[0]:.3f} s (best of 5 warm calls; median {speed[1]:.3f} s) on one core; target "
                  "<= 0.5 s.")
     if sweep:
-        (a, rca), (b, rcb) = sweep.values()
-        lines.append(f"`totp-bench compare --solvers {SWEEP_SOLVERS}` on the reference case (one job at a time): "
-                     f"{a:.1f} s without execution, {b:.1f} s with `--execute --plants robot` (5 plants a job): "
-                     f"{b / a:.2f}x (target <= 2x; exit codes {rca}, {rcb}).")
+        (a, rca), (b, rcb), (c, rcc) = sweep.values()
+        lines.append(f"`totp-bench compare --solvers {SWEEP_SOLVERS}` on the reference case (one job at a time, in one "
+                     f"process): {a:.1f} s without execution, {b:.1f} s with `--execute` (the nominal plant): "
+                     f"{b / a:.2f}x (target <= 2x); {c:.1f} s with `--execute --plants robot` (5 plants a job): "
+                     f"{c / a:.2f}x (exit codes {rca}, {rcb}, {rcc}).")
     lines.append("")
     lines.append("## The plans")
     lines.append("")
