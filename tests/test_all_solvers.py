@@ -45,7 +45,13 @@ def exact_T(small_problem):
     return sol.extras.get("T_lower_bound", execution_time(sol.s, sol.sd))
 
 
-@pytest.mark.parametrize("name", sorted(REGISTRY))
+# each solver's tests on one worker (pytest-xdist --dist loadgroup): with a cold numba cache the
+# first of them compiles the solver's kernels, and a second worker would compile them again at the
+# same time (measured: a learner's kernels take 10-30 s to compile)
+BY_SOLVER = [pytest.param(n, marks=pytest.mark.xdist_group(f"solver-{n}")) for n in sorted(REGISTRY)]
+
+
+@pytest.mark.parametrize("name", BY_SOLVER)
 def test_solver_on_the_small_reference_problem(name, small_problem, exact_T):
     solver = quick_solver(name)
     t0 = time.perf_counter()
@@ -72,7 +78,7 @@ def small_interp(small_problem):
     return small_problem.variant(scheme="interpolation")
 
 
-@pytest.mark.parametrize("name", sorted(REGISTRY))
+@pytest.mark.parametrize("name", BY_SOLVER)
 def test_solver_under_the_interpolation_scheme_holds_both_ends(name, small_interp):
     """Every solver solves the interpolation scheme: each segment's rows hold at both of its ends
     with its own acceleration (the far end with the coefficients of the segment arriving)."""
@@ -85,7 +91,7 @@ def test_solver_under_the_interpolation_scheme_holds_both_ends(name, small_inter
     assert rep.max_grid_violation_pct < 1e-4
 
 
-@pytest.mark.parametrize("name", sorted(REGISTRY))
+@pytest.mark.parametrize("name", BY_SOLVER)
 def test_solver_reports_infeasible_input(name, small_problem):
     bad = scaled_limits(small_problem, 0.05)
     sol = solve_safely(quick_solver(name), bad)
@@ -93,7 +99,7 @@ def test_solver_reports_infeasible_input(name, small_problem):
     assert "s = " in sol.reason
 
 
-@pytest.mark.parametrize("name", sorted(REGISTRY))
+@pytest.mark.parametrize("name", BY_SOLVER)
 def test_solver_is_deterministic(name, small_problem):
     a = solve_safely(quick_solver(name), small_problem)
     b = solve_safely(quick_solver(name), small_problem)

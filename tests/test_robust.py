@@ -123,3 +123,12 @@ def test_a_model_set_with_other_joints_is_refused(nominal):
     from totp_bench.model import load_robot
     with pytest.raises(ProblemError, match="share the joints"):
         build_problem(nominal.robot, nominal.path, nominal.disc, models=(load_robot("ur5"),))
+
+
+def test_the_head_of_a_robust_problem_is_robust(robust, model_set):
+    """The warm-up's problem (head) keeps the model set, cut to its points: its rows and MVC exist
+    and a solve of it is a Solution (a head that kept the full models' arrays raised)."""
+    head = robust.head(12)
+    assert len(head.models) == len(model_set) and all(mc.m.shape == (12, robust.n) for mc in head.models)
+    assert head.kernel_args.m.shape == (12, robust.n * (1 + len(model_set))) and head.mvc.shape == (12,)
+    assert make_solver("socp").solve(head).ok

@@ -124,12 +124,15 @@ def scenario_from_args(args):
 
 
 def model_set_from_args(args):
-    """--model-set as the Scenario takes it ("robot": the robot's own plants.toml, by path)."""
+    """--model-set as the Scenario takes it ("robot": the robot's own plants.toml, by path; a file
+    given by a relative path made absolute, so that a sweep's worker in another folder finds it; a
+    name as given, found on the search path)."""
     if getattr(args, "model_set", None) is None:
         return None
     from .execution.on_plants import OWN_SET, model_set_path
     if args.model_set != OWN_SET:
-        return args.model_set
+        given = Path(args.model_set).expanduser()
+        return str(given.resolve()) if given.is_file() else args.model_set
     from .model.robot_file import load_robot
     return model_set_path(load_robot(args.robot), args.model_set)
 

@@ -163,7 +163,9 @@ class DiscreteProblem:
         arrays = {k: getattr(self, k)[sl] for k in ("s", "q", "qp", "qpp", "m", "c", "f", "g", "c_left", "qpp_left",
                                                      "g_left")}
         disc = dataclasses.replace(self.disc, **{k: getattr(self.disc, k)[sl] for k in ("s", "q", "qp", "qpp", "qpp_left")})
-        return dataclasses.replace(self, disc=disc, _mvc=None, **arrays)
+        models = tuple(dataclasses.replace(mc, **{k: getattr(mc, k)[sl] for k in ("m", "c", "f", "g", "c_left", "g_left")})
+                       for mc in self.models)
+        return dataclasses.replace(self, disc=disc, _mvc=None, models=models, **arrays)
 
     def infeasible_at_rest(self, mvc=None):
         """Index of the first point that violates the limits even at sd = 0 (mvc < 0; `mvc` a
