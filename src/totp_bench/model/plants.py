@@ -23,10 +23,10 @@ import pinocchio as pin
 from ..errors import PlantFileError, RobotFileError, one_line
 from ..tomlfile import load_toml
 from .robot import Robot
+from .urdf_check import INERTIA_KEYS, _number
 
 FK_TOLERANCE = 1e-9  # m and rad: another robot folder's tool frame must agree with the planning robot's
 FK_SAMPLES = 5       # joint vectors compared: q = 0 and 4 fixed pseudo-random ones
-INERTIA_ORDER = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")  # a 6-number inertia, as in a URDF <inertia>
 
 
 @dataclass
@@ -158,20 +158,10 @@ def robot_urdf(robot: Robot) -> Path:
     return _urdf_path(head, Path(robot.folder), f"{toml} [robot]")
 
 
-def _number(text, what: str) -> float:
-    try:
-        v = float(text)
-    except (TypeError, ValueError):
-        raise PlantFileError(f"{what} must be a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise PlantFileError(f"{what} must be a finite number, got {text!r}")
-    return v
-
-
 def _vector(text, what: str) -> np.ndarray:
     parts = (text or "0 0 0").split()
     if len(parts) != 3:
-        raise PlantFileError(f"{what} must be three numbers, got {text!r}")
+        raise RobotFileError(f"{what} must be three numbers, got {text!r}")
     return np.array([_number(p, what) for p in parts])
 
 
@@ -195,7 +185,7 @@ def urdf_link_inertias(urdf: Path) -> dict:
         rpy = _vector(origin.get("rpy") if origin is not None else None, f"{urdf}: link '{name}': <inertial><origin rpy>")
         iel = el.find("inertia")
         v = {k: _number(iel.get(k, "0") if iel is not None else "0", f"{urdf}: link '{name}': <inertia {k}>")
-             for k in INERTIA_ORDER}
+             for k in INERTIA_KEYS}
         inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
         rot = pin.rpy.rpyToMatrix(*rpy)
         if mass == 0 and not np.any(inertia):
