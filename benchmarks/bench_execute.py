@@ -99,7 +99,7 @@ def execute_all(case, label, solver_name, sol, problem, plant_list, controllers)
     return rows
 
 
-def plant_list(robot, payload_set):
+def plant_list(robot):
     """(name, Robot) of the nominal plant, then every plant of the robot's own plants.toml."""
     out = [("nominal", robot)]
     own = robot_model_set(robot)
@@ -246,7 +246,7 @@ def main(argv=None):
     controllers = CONTROLLERS[:1] if args.quick else CONTROLLERS
     for case in cases:
         robot = load_robot(CASES[case]["robot"])
-        plist = plant_list(robot, CASES[case]["payload_set"])
+        plist = plant_list(robot)
         solvers = [("reachability", {})] + ([] if (args.quick or case != "reference") else list(LEARNERS.items()))
         for solver_name, ov in solvers:
             modes = MODES if solver_name == "reachability" else LEARNER_MODES
