@@ -10,7 +10,7 @@ import re
 import sys
 from pathlib import Path
 
-from . import cli_checks
+from . import cli_checks, cli_robot
 from .errors import TotpError, one_line
 from .locations import RESULTS, default_results
 from .model.robot import FRICTION_MODES, TORQUE_MODES
@@ -255,13 +255,6 @@ def cmd_paths(args):
     return 0
 
 
-def cmd_check_robot(args):
-    from .model.check_robot import check_robot, render
-    from .model.robot_file import load_robot
-    print(render(check_robot(load_robot(args.robot), args.path)))
-    return 0
-
-
 def _csv_list(text, kind=str, what="value"):
     if text is None:
         return [None]
@@ -437,10 +430,7 @@ def build_parser():
     rb.set_defaults(func=cmd_robots)
     pa = sub.add_parser("paths", help="list the path files on the search path (TOTP_BENCH_HOME, then the package)")
     pa.set_defaults(func=cmd_paths)
-    cr = sub.add_parser("check-robot", help="a robot's drive, friction and gravity figures, to hold against hand figures")
-    cr.add_argument("--robot", default="gsk_rb03a1", help="robot name (totp-bench robots) or a robot folder")
-    cr.add_argument("--path", default=None, help="path file for the gravity check (default: the robot's default path)")
-    cr.set_defaults(func=cmd_check_robot)
+    cli_robot.add_commands(sub)   # check-robot, pose
     c = sub.add_parser("compare", help="every (solver, scenario, grid, seed) combination: results.csv, report.md, figures")
     c.add_argument("--solvers", default="all", help="all, or a comma-separated list")
     c.add_argument("--robot", default="gsk_rb03a1")
