@@ -17,6 +17,7 @@ import pandas as pd
 
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
+from totp_bench.reports.markdown import markdown_table
 from totp_bench.solvers import make_solver
 from totp_bench.caches import clear_all
 from _bench import write_results
@@ -48,13 +49,13 @@ def notes(sol) -> str:
 
 
 def row(scenario, mode, sol, T_ref):
-    """(markdown line, csv row) of one solve."""
+    """(markdown table cells, csv row) of one solve."""
     T = execution_time(sol.s, sol.sd)
     total = sol.computation_time
     ok = "yes" if total < TARGETS[sol.solver] else "NO"
-    line = (f"| {scenario} | {sol.solver} | {mode} | {sol.status} | {sol.exact} | {T:.7f} | {(T - T_ref) / T_ref:+.2e} "
-            f"| {sol.build_time:.3f} | {sol.solve_time:.3f} | {total:.3f} | {ok} | {notes(sol)} |")
-    return line, {"scenario": scenario, "solver": sol.solver, "mode": mode, "status": sol.status, "exact": sol.exact,
+    cells = (scenario, sol.solver, mode, sol.status, str(sol.exact), f"{T:.7f}", f"{(T - T_ref) / T_ref:+.2e}",
+             f"{sol.build_time:.3f}", f"{sol.solve_time:.3f}", f"{total:.3f}", ok, notes(sol))
+    return cells, {"scenario": scenario, "solver": sol.solver, "mode": mode, "status": sol.status, "exact": sol.exact,
                   "T [s]": T, "T vs NI-like": (T - T_ref) / T_ref, "build [s]": sol.build_time,
                   "solve [s]": sol.solve_time, "total [s]": total, "< target": ok, "notes": notes(sol)}
 
@@ -67,9 +68,7 @@ def main():
                            discretisation="uniform", points=50))
     for name in TARGETS:
         make_solver(name).solve(small)
-    lines = ["| scenario | solver | mode | status | exact | T [s] | T vs NI-like | build [s] | solve [s] | total [s] "
-             "| < target | notes |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    rows, summary = [], []
+    cells, rows, summary = [], [], []
     for scenario, sc in SCENARIOS.items():
         problem = build(sc)
         ni = make_solver("ni-like").solve(problem)
@@ -79,10 +78,10 @@ def main():
             for mode, fn in (("cold", cold), ("warm", warm)):
                 sol = fn(name, problem)
                 Ts[name] = execution_time(sol.s, sol.sd)
-                line, r = row(scenario, mode, sol, T_ni)
-                lines.append(line)
+                c, r = row(scenario, mode, sol, T_ni)
+                cells.append(c)
                 rows.append(r)
-                print(line, file=sys.stderr, flush=True)
+                print(" | ".join(c), file=sys.stderr, flush=True)
         summary.append(f"- {scenario} (N = {problem.N}): NI-like T = {T_ni:.7f} s; "
                        f"|scp - casadi| / casadi = {abs(Ts['scp'] - Ts['casadi']) / Ts['casadi']:.1e}; "
                        f"|socp - casadi| / casadi = {abs(Ts['socp'] - Ts['casadi']) / Ts['casadi']:.1e}")
@@ -90,7 +89,9 @@ def main():
             "solves with the compiled problem cached. Targets at N = 527: "
             + ", ".join(f"{k} < {v:g} s" for k, v in TARGETS.items()) + ".")
     write_results("convex-nlp", "socp, scp and casadi at N = 527",
-                  head + "\n\n" + "\n".join(lines) + "\n\n" + "\n".join(summary), pd.DataFrame(rows),
+                  head + "\n\n" + markdown_table(["scenario", "solver", "mode", "status", "exact", "T [s]", "T vs NI-like",
+                                                   "build [s]", "solve [s]", "total [s]", "< target", "notes"], cells)
+                  + "\n\n" + "\n".join(summary), pd.DataFrame(rows),
                   script=Path(__file__).name, out=out)
 
 

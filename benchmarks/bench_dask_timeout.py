@@ -17,6 +17,7 @@ import pandas as pd
 from distributed import LocalCluster
 
 from totp_bench.cli import main
+from totp_bench.reports.markdown import markdown_table
 from _bench import write_results
 
 BASE = ["compare", "--solvers", "ni-like,reachability", "--points", "100", "--repeat", "6", "--quiet"]
@@ -45,8 +46,7 @@ def main_():
             ("Dask, --timeout 60 (subprocess per run)", timed(["--scheduler", addr, "--timeout", "60"]))]
     cluster.close()
     body = (f"`totp-bench {' '.join(BASE)}` ({RUNS} runs), one worker / one job at a time; wall-clock per run.\n\n"
-            "| executor | wall-clock per run [s] |\n|---|---|\n"
-            + "".join(f"| {name} | {t:.2f} |\n" for name, t in rows)
+            + markdown_table(["executor", "wall-clock per run [s]"], [(name, f"{t:.2f}") for name, t in rows]) + "\n"
             + f"\nOverhead of the timeout on Dask: {rows[2][1] - rows[1][1]:+.2f} s per run "
             f"(against the local pool: {rows[2][1] - rows[0][1]:+.2f} s)")
     write_results("dask-timeout", "What enforcing --timeout costs per run", body,

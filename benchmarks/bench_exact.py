@@ -18,6 +18,7 @@ import pandas as pd
 
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
+from totp_bench.reports.markdown import markdown_table
 from totp_bench.solvers import make_solver
 from _bench import write_results
 
@@ -68,9 +69,8 @@ def main():
            "greedy [ms]": "{:.2f}", "total [ms]": "{:.2f}"}
     lines = [f"Median of {REPEAT} solves after {WARMUP} warm-ups; settings: the defaults (the Settings dataclasses: "
              "`totp-bench settings reachability`, `totp-bench settings casadi`).", "",
-             "| " + " | ".join(df.columns) + " |", "|" + "---|" * len(df.columns)]
-    for _, r in df.iterrows():
-        lines.append("| " + " | ".join(fmt.get(c, "{}").format(r[c]) for c in df.columns) + " |")
+             markdown_table(list(df.columns), [[fmt.get(c, "{}").format(r[c]) for c in df.columns]
+                                               for _, r in df.iterrows()])]
     ref527 = df.iloc[0]["total [ms]"]
     ref2000 = df.iloc[1]["total [ms]"]
     worst = df["T / casadi - 1"].abs().max()

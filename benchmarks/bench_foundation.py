@@ -17,6 +17,7 @@ from numba import njit
 from totp_bench.model import load_robot
 from totp_bench.problem.bounds import accel_bounds_arrays
 from totp_bench.problem.scenario import Scenario, build, load_scenario_path
+from totp_bench.reports.markdown import markdown_table
 from totp_bench.solvers import make_solver
 from _bench import write_results
 
@@ -89,7 +90,7 @@ def main():
              f"{pr.N * 2001 / t_grid / 1e6:.1f} M evaluations/s", ">= 10 M/s"),
             ("NI-like at N = 527 (MVC + passes)", f"{t_ni * 1e3:.2f} ms", "< 20 ms")]
     body = "Median of 5 builds, 3 sweeps, 20 NI-like solves, after a warm-up (numba compilation not counted).\n\n" \
-        + "| what | measured | target |\n|---|---|---|\n" + "".join(f"| {r[0]} | {r[1]} | {r[2]} |\n" for r in rows)
+        + markdown_table(["what", "measured", "target"], rows) + "\n"
     write_results("foundation", "Foundation speed figures", body,
                   pd.DataFrame(rows, columns=["what", "measured", "target"]), script=Path(__file__).name, out=out)
 

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from totp_bench.problem.scenario import Scenario, build
+from totp_bench.reports.markdown import markdown_table
 from totp_bench.solvers import make_solver
 from _bench import write_results
 
@@ -41,8 +42,7 @@ def main():
     problem = build(Scenario())
     G = float(np.sum(make_solver("grid-dp", {"levels": LEVELS}).solve(problem).sd))
     make_solver("iavrl-plus", {"levels": LEVELS, "max_episodes": 3}).solve(problem)   # compile
-    runs, lines = [], ["| epsilon, explore_pick | seeds | return % mean (worst) | time [s] mean (min-max) "
-                       "| converged | convergence episode (min-max) |", "|---|---|---|---|---|---|"]
+    runs, cells = [], []
     for label, over, every in VARIANTS:
         seeds = a.all_seeds if every else a.seeds
         mine = []
@@ -58,13 +58,15 @@ def main():
         pct = [r["return % of grid-dp"] for r in mine if r["status"] in ("optimal", "feasible")]
         t = [r["computation time [s]"] for r in mine]
         conv = [r["convergence episode"] for r in mine if r["converged"]]
-        lines.append(f"| {label} | 0-{seeds - 1} | "
-                     + (f"{statistics.mean(pct):.2f} ({min(pct):.2f})" if pct else "no feasible run")
-                     + f" | {statistics.mean(t):.2f} ({min(t):.2f}-{max(t):.2f}) | {len(conv)}/{seeds} | "
-                     + (f"{min(conv):,}-{max(conv):,}" if conv else "-") + " |")
+        cells.append((label, f"0-{seeds - 1}",
+                      f"{statistics.mean(pct):.2f} ({min(pct):.2f})" if pct else "no feasible run",
+                      f"{statistics.mean(t):.2f} ({min(t):.2f}-{max(t):.2f})", f"{len(conv)}/{seeds}",
+                      f"{min(conv):,}-{max(conv):,}" if conv else "-"))
+    table = markdown_table(["epsilon, explore_pick", "seeds", "return % mean (worst)", "time [s] mean (min-max)",
+                            "converged", "convergence episode (min-max)"], cells)
     write_results("iavrl-plus", "iavrl-plus: the exploration settings, 527 x 2000 with prior",
                   f"Reference problem, grid-dp's optimum G = {G:.4f} on the same grid; iavrl-plus defaults but the "
-                  "settings named; one core.\n\n" + "\n".join(lines), pd.DataFrame(runs),
+                  "settings named; one core.\n\n" + table, pd.DataFrame(runs),
                   script=Path(__file__).name, out=a.out)
 
 

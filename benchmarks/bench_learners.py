@@ -19,13 +19,13 @@ import pandas as pd
 
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
+from totp_bench.reports.markdown import markdown_table
 from totp_bench.solvers import make_solver
 from _bench import write_results
 
 
 def table(title, header, rows) -> str:
-    return (f"## {title}\n\n| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n"
-            + "".join("| " + " | ".join(str(x) for x in r) + " |\n" for r in rows))
+    return f"## {title}\n\n" + markdown_table(header, [[str(x) for x in r] for r in rows]) + "\n"
 
 
 def run_rows(label, runs, grid_return):

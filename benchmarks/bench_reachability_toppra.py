@@ -15,6 +15,7 @@ import pandas as pd
 
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
+from totp_bench.reports.markdown import markdown_table
 from totp_bench.solvers import make_solver
 from _bench import write_results
 
@@ -38,25 +39,23 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=None, help="write here instead of results/reachability-toppra")
     out = ap.parse_args().out
-    lines = ["| scenario | N | solver | status | exact | T [s] | solve [ms] | total [ms] |",
-             "|---|---|---|---|---|---|---|---|"]
-    rows, ratios = [], {}
+    rows, cells, ratios = [], [], {}
     for key, sc in SCENARIOS.items():
         problem = build(sc)
         res = {name: timed(name, problem) for name in SOLVERS}
         for name, (sol, solve, total) in res.items():
             T = execution_time(sol.s, sol.sd) if sol.ok else float("nan")
-            lines.append(f"| {key} | {problem.N} | {name} | {sol.status} | {sol.exact} | {T:.7f} | "
-                         f"{solve * 1e3:.2f} | {total * 1e3:.2f} |")
+            cells.append((key, problem.N, name, sol.status, sol.exact, f"{T:.7f}", f"{solve * 1e3:.2f}",
+                          f"{total * 1e3:.2f}"))
             rows.append({"scenario": key, "N": problem.N, "solver": name, "status": sol.status, "exact": sol.exact,
                          "T [s]": T, "solve [ms]": solve * 1e3, "total [ms]": total * 1e3})
         (r, rs, rt), (t, ts, tt) = res["reachability"], res["toppra"]
         ratios[key] = (rs / ts, rt / tt,
                        execution_time(t.s, t.sd) / execution_time(r.s, r.sd) - 1 if r.ok and t.ok else float("nan"))
-    lines += ["", "| scenario | reachability / toppra (solve) | reachability / toppra (total) "
-                  "| T_toppra / T_reach - 1 |", "|---|---|---|---|"]
-    for key, (rs, rt, dT) in ratios.items():
-        lines.append(f"| {key} | {rs:.3f} | {rt:.3f} | {dT:.2e} |")
+    lines = [markdown_table(["scenario", "N", "solver", "status", "exact", "T [s]", "solve [ms]", "total [ms]"], cells),
+             "", markdown_table(["scenario", "reachability / toppra (solve)", "reachability / toppra (total)",
+                                 "T_toppra / T_reach - 1"],
+                                [(key, f"{rs:.3f}", f"{rt:.3f}", f"{dT:.2e}") for key, (rs, rt, dT) in ratios.items()])]
     verdict = "met" if ratios["convex"][1] <= 1 else "NOT met"
     lines += ["", f"Target reachability / toppra <= 1 (convex, total): {verdict}"]
     write_results("reachability-toppra", "reachability against toppra, same process, same gridpoints",

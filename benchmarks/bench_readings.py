@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from totp_bench.problem.scenario import Scenario, build
+from totp_bench.reports.markdown import markdown_table
 from totp_bench.solvers import make_solver
 from _bench import write_results
 
@@ -65,9 +66,7 @@ def main():
     cases += [("speed-dependent", M, True, "states", 0, 40_000 if M == 500 else 120_000) for M in (500, 2000)]
     with mp.get_context("spawn").Pool(a.jobs) as pool:
         results = pool.map(case, cases)
-    lines = ["| torque | M | prior | terminal_test | seed | terminal from | first success (x paper) | "
-             + " | ".join(f"{m} {p}" for m, p in WINDOWS) + " |", "|" + "---|" * (7 + len(WINDOWS))]
-    rows = []
+    rows, cells_rows = [], []   # the csv's rows, the markdown table's
     for (t, M, prior, test, seed, budget), first, kT, ep, ret, secs in results:
         pf, pc = PAPER[(t, M, prior)]
         best = np.nanmax(ret) if np.isfinite(ret).any() else np.nan
@@ -81,12 +80,14 @@ def main():
             row[f"{mode} {p}: return % of best"] = 100 * got[1] / best if got else None
         rows.append(row)
         fs = f"{first:,} ({first / pf:.2f}x)" if first else "none"
-        lines.append(f"| {t} | {M} | {prior} | {test} | {seed} | {kT} | {fs} | " + " | ".join(cells) + " |")
+        cells_rows.append((t, M, prior, test, seed, str(kT), fs, *cells))
+    table = markdown_table(["torque", "M", "prior", "terminal_test", "seed", "terminal from", "first success (x paper)",
+                            *(f"{m} {p}" for m, p in WINDOWS)], cells_rows)
     write_results("readings", "The step-9 tests on IAVRL's learning curves, against the paper's Tables 1 and 3",
                   "One run per case (iavrl defaults, patience = 0, the budget of episodes below), the step-9 tests "
                   "applied afterwards; a cell: convergence episode (x the paper's, return at the stop as % of the "
                   "best exploitation). Budgets: 40,000 episodes at M = 500, 120,000 at M = 2000.\n\n"
-                  + "\n".join(lines), pd.DataFrame(rows), script=Path(__file__).name, out=a.out)
+                  + table, pd.DataFrame(rows), script=Path(__file__).name, out=a.out)
 
 
 if __name__ == "__main__":

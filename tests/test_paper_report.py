@@ -192,3 +192,26 @@ def test_grids_other_than_the_papers_are_shown_as_run(points, grids, disc, ours_
     for r in t4:   # prior halves our computation time: 50 % reduction, the paper's side "-" off its grids
         assert r["comp. time reduce % ours"] == "50.00"
     assert ("Not the paper's grid" in report) and all(g in report for g in ours_only)
+
+
+def test_markdown_tables_keep_the_reports_bytes():
+    """reports/markdown.markdown_table (tabulate, the GITHUB format) writes every table as the hand-
+    written ones did, byte for byte (so a regenerated report or README block diffs only where a
+    value changed): no padding, "|---|" a column, "| |" for an untitled column, "|  |" for an
+    empty cell, fmt's fixed number formats, white space folded and "|" escaped in a cell."""
+    from totp_bench.reports.markdown import header, markdown_table, table
+    assert markdown_table(["", ""], [("a", None), ("b", float("nan")), ("c", "x  y\n|z"), ("d", 1e-5)]) == (
+        "| | |\n|---|---|\n| a |  |\n| b |  |\n| c | x y \\|z |\n| d | 1.000e-05 |")
+    assert markdown_table(["solver", "T [s]"], [("ni-like", 0.42132951), ("a much longer name", 12345.678)]) == (
+        "| solver | T [s] |\n|---|---|\n| ni-like | 0.42133 |\n| a much longer name | 12346 |")
+    assert markdown_table(["x"], [(0.5,)], floatfmt=".3f") == "| x |\n|---|\n| 0.500 |"
+    assert markdown_table(["a", "b"], []) == "| a | b |\n|---|---|"
+    with pytest.raises(ValueError, match="a row of 1 cells in a table of 2 columns"):
+        markdown_table(["a", "b"], [("only",)])
+    # a frame: each column its own values (an integer column stays integer beside float ones)
+    assert table(pd.DataFrame({"points": [60, 527], "T [s]": [0.5, 12.25]})) == (
+        "| points | T [s] |\n|---|---|\n| 60 | 0.5 |\n| 527 | 12.25 |")
+    prov = {"commit": "abc", "date_utc": "2026-01-01T00:00:00Z", "cpu": "CPU", "versions": {"python": "3.11"}}
+    head = header("Title", prov, {"calls": [{"argv": ["compare", "--set", "a=1|2"], "ran": 3}]}).splitlines()
+    assert head[:5] == ["# Title", "", "| | |", "|---|---|", "| toolkit |  |"]
+    assert head[-1] == "| call 1 | `totp-bench compare --set a=1\\|2`: ? to ?, 3 run(s) of ? (commit ?) |"
