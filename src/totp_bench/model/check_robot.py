@@ -1,7 +1,12 @@
 """`totp-bench check-robot`: the figures of a robot that a robot builder can hold against hand
 calculations, all joint side: gear ratio, reflected rotor inertia, speed limit, peak and
 continuous torque at rest and at the speed limit, friction, gravity torque at the zero pose and
-along the path, and the tool position at q = 0.
+along the path, and the tool position at q = 0; per joint, its position limits and where its
+torque and speed limits come from (the drive table of robot.toml, or the URDF's effort and
+velocity).
+
+A robot without a default path, or whose default path does not load, is shown all the same: the
+path check is skipped and the report says why (a path asked for with --path must load).
 
 The gravity check is static: the largest |gravity torque| of each joint along the path (sampled
 by IK) against the torque limits at rest. Gravity alone above the continuous limit means the arm
@@ -13,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 from tabulate import tabulate
 
+from ..errors import PathError
 from .path_file import load_path
 
 GRAVITY_SAMPLES = 201  # s samples along the path for the largest gravity torque
@@ -37,6 +43,10 @@ class JointFigures:
     gravity_start: float = float("nan")     # at s = 0 of the path
     gravity_max: float = float("nan")       # largest |gravity| along the path
     gravity_max_s: float = float("nan")     # where
+    limit_source: str = "drive table"       # of the torque and speed limits: "drive table" or "URDF"
+    lower: float = float("-inf")            # position limits [rad, or m for a prismatic joint]
+    upper: float = float("inf")
+    prismatic: bool = False
 
 
 @dataclass
@@ -46,19 +56,29 @@ class RobotCheck:
     tool_zero: np.ndarray                   # tool position at q = 0 [m]
     joints: list
     path_name: str | None = None
+    path_note: str = ""                     # why there is no path check, when there is none
     warnings: list = field(default_factory=list)
 
 
 def _joint_figures(robot, gravity_zero):
     out = []
-    for d, g0 in zip(robot.drives, gravity_zero):
+    model = robot.model
+    for j, (d, g0) in enumerate(zip(robot.drives, gravity_zero)):
         w = d.speed_limit
         out.append(JointFigures(
             name=d.joint, motor=d.motor, gear_ratio=d.gear_ratio, armature=d.armature, speed_limit=w,
             peak_at_rest=float(d.acceleration_curve(0.0)), peak_at_max_speed=float(d.acceleration_curve(w)),
             continuous_at_rest=float(d.continuous_curve(0.0)), continuous_at_max_speed=float(d.continuous_curve(w)),
-            viscous=d.viscous_friction, coulomb=d.coulomb_friction, gravity_zero=float(g0)))
+            viscous=d.viscous_friction, coulomb=d.coulomb_friction, gravity_zero=float(g0),
+            limit_source=d.limit_source, lower=float(model.lowerPositionLimit[j]),
+            upper=float(model.upperPositionLimit[j]), prismatic=_is_prismatic(model, j + 1)))
     return out
+
+
+def _is_prismatic(model, joint_id: int) -> bool:
+    """pinocchio's prismatic joints: JointModelPX/PY/PZ and JointModelPrismaticUnaligned (the
+    planar joint, also "JointModelP...", is refused by the loader)."""
+    return model.joints[joint_id].shortname().startswith("JointModelP")
 
 
 def _tool_at_zero(robot) -> np.ndarray:
@@ -95,13 +115,39 @@ def check_robot(robot, path_file=None) -> RobotCheck:
     gravity_zero = robot.gravity(np.zeros(robot.nq))
     joints = _joint_figures(robot, gravity_zero)
     report = RobotCheck(robot=robot.name, folder=str(robot.folder), tool_zero=_tool_at_zero(robot), joints=joints)
-    path_file = path_file if path_file is not None else robot.default_path
-    if path_file is not None:
-        path = load_path(path_file, robot)
+    path = load_path(path_file, robot) if path_file is not None else _default_path(robot, report)
+    if path is not None:
         report.path_name = path.name
         _add_path_gravity(robot, path, joints)
         report.warnings = _warnings(joints, path.name)
     return report
+
+
+def _default_path(robot, report):
+    """The robot's default path, or None with report.path_note saying why there is none."""
+    if robot.default_path is None:
+        report.path_note = (f"the default path is not found ({robot.default_path_problem})" if robot.default_path_problem
+                            else "the robot has no default path (field 'default_path' of [robot]); give --path")
+        return None
+    try:
+        return load_path(robot.default_path, robot)
+    except PathError as exc:
+        report.path_note = f"the default path is invalid ({exc})"
+        return None
+
+
+def _limits_table(joints):
+    """Per joint: the position limits (the URDF's; a continuous joint has none) and where the
+    torque and speed limits come from."""
+    rows = []
+    for j in joints:
+        unit, scale = ("m", 1.0) if j.prismatic else ("deg", 180.0 / np.pi)
+        span = "unbounded (continuous)" if np.isinf(j.lower) and np.isinf(j.upper) else \
+            f"{j.lower * scale:.6g} .. {j.upper * scale:.6g} {unit}"
+        torque, speed = (("drive table (acceleration_curve, continuous_curve)", "drive table (max_speed_rpm)")
+                         if j.limit_source == "drive table" else ("URDF <limit effort>, flat", "URDF <limit velocity>"))
+        rows.append([j.name, span, torque, speed])
+    return tabulate(rows, ["joint", "position limits (URDF)", "torque limits from", "speed limit from"])
 
 
 def _drive_table(joints):
@@ -132,13 +178,18 @@ def _gravity_table(report):
 
 
 def render(report: RobotCheck) -> str:
-    """The report as text: two tables (drives, gravity), the tool position, the warnings."""
+    """The report as text: three tables (limits and their sources, drives, gravity), the tool
+    position, why the path check is skipped (when it is), the warnings."""
     lines = [f"robot {report.robot} ({report.folder}): {len(report.joints)} joints; joint side, SI units",
-             "", "drives (torque limits at rest and at the joint speed limit):", _drive_table(report.joints), "",
+             "", "limits (a joint without a drive table in robot.toml takes the URDF's effort and velocity):",
+             _limits_table(report.joints), "",
+             "drives (torque limits at rest and at the joint speed limit):", _drive_table(report.joints), "",
              "gravity torque (static, signed at a pose; magnitude along the path):" if report.path_name
              else "gravity torque (static) at the zero pose; no path: the path check is skipped", _gravity_table(report), ""]
     x, y, z = report.tool_zero
     lines.append(f"tool position at q = 0: ({x:.6f}, {y:.6f}, {z:.6f}) m")
+    if report.path_note:
+        lines.append(f"path check skipped: {report.path_note}")
     if report.path_name is not None:
         lines.append(f"path: {report.path_name}")
         lines += [f"WARNING: {w}" for w in report.warnings] or [

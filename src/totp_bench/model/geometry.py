@@ -16,21 +16,41 @@ discontinuous; at a breakpoint every function returns the value of the piece AHE
   corner, phi the turning angle).
 - Circle: one full turn of radius r about a centre, in the plane of a given normal, starting at
   centre + r start_direction and running counter-clockwise about +normal (right-hand rule). One
-  piece, so no breakpoint: the curvature is constant."""
+  piece, so no breakpoint: the curvature is constant.
 
+The fixed tool orientation is given by exactly one of three fields (rotation_from_table):
+tool_rotation (a rotation matrix, rows), tool_quaternion (x, y, z, w) or tool_rpy_deg (roll,
+pitch, yaw in degrees, pinocchio's rpy: R = Rz(yaw) Ry(pitch) Rx(roll), i.e. rotations about the
+fixed base axes x, then y, then z; the same as ZYX about the moving axes). A matrix or a quaternion
+typed to 4 decimals is not exact: within ORTHONORMAL_TOL of a rotation it is replaced by the
+nearest one, with a RotationWarning; further off it is refused."""
+
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from ..errors import PathError
 
-PATH_KEYS_COMMON = ("type", "name", "description", "tool_rotation", "q_seed_deg")
+ROTATION_KEYS = ("tool_rotation", "tool_quaternion", "tool_rpy_deg")
+PATH_KEYS_COMMON = ("type", "name", "description", *ROTATION_KEYS, "q_seed_deg")
 STADIUM_KEYS = PATH_KEYS_COMMON + ("centre", "long_axis", "normal", "straight_length", "diameter")
 POLYLINE_KEYS = PATH_KEYS_COMMON + ("points", "blend_radius")
 CIRCLE_KEYS = PATH_KEYS_COMMON + ("centre", "radius", "normal", "start_direction")
 COLLINEAR = 1e-12     # turning angle [rad] below which a corner is straight (no arc)
 REVERSAL = 1e-9       # turning angle this close to pi: the path turns back, no arc can blend it
 MIN_LENGTH = 1e-6     # m: a shorter path does not move the tool (s in [0, 1] would divide by ~0)
+ORTHONORMAL_TOL = 1e-4  # largest entry of R - (nearest rotation) accepted, R replaced by the nearest
+                        # rotation with a warning: a rotation rounded to 4 decimals is within 7.7e-5
+                        # (the worst of 20000 random ones); so is a quaternion's |norm - 1|
+EXACT_ROTATION = 1e-9   # ... below it replaced silently (9 decimals, as `pose` prints a matrix)
+ROUND_OFF = 1e-12       # ... below it R is kept as given (a matrix of 0 and +-1 stays exact)
+EXACT_NORM = 1e-8       # a quaternion's |norm - 1| normalised silently (9 decimals, as `pose` prints it)
+
+
+class RotationWarning(UserWarning):
+    """A tool rotation (matrix or quaternion) not exact, replaced by the nearest rotation."""
 
 
 def _vector(v, what):
@@ -51,15 +71,77 @@ def _unit(v, what):
     return v / n
 
 
-def _rotation(R):
+def rotation_matrix(R, what: str = "tool_rotation") -> np.ndarray:
+    """A rotation matrix (rows of three numbers): as given when exact to ROUND_OFF; else the
+    nearest rotation (SVD: U V^T, in the Frobenius norm; the IK needs an orthonormal one), with a
+    RotationWarning when more than EXACT_ROTATION off (largest entry of the difference); refused
+    beyond ORTHONORMAL_TOL, and when det < 0."""
     try:
         R = np.asarray(R, dtype=float)
     except (TypeError, ValueError):
-        raise PathError(f"tool_rotation must be a 3x3 rotation matrix, got {R!r}") from None
-    if (R.shape != (3, 3) or not np.all(np.isfinite(R)) or not np.allclose(R @ R.T, np.eye(3), atol=1e-9)
-            or np.linalg.det(R) < 0):
-        raise PathError("tool_rotation must be a 3x3 rotation matrix (rows of three numbers, orthonormal, det +1)")
-    return R
+        raise PathError(f"{what} must be a 3x3 rotation matrix, got {R!r}") from None
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise PathError(f"{what} must be a 3x3 rotation matrix (rows of three numbers), got {R.tolist()}")
+    U, _, Vt = np.linalg.svd(R)
+    nearest = U @ Vt
+    if np.linalg.det(nearest) < 0:
+        raise PathError(f"{what} must be a 3x3 rotation matrix (orthonormal, det +1): this one is a reflection "
+                        "(det -1)")
+    off = float(np.abs(R - nearest).max())
+    if off > ORTHONORMAL_TOL:
+        raise PathError(f"{what} must be a 3x3 rotation matrix (rows of three numbers, orthonormal to "
+                        f"{ORTHONORMAL_TOL:g}, det +1): it is {off:.3g} off the nearest rotation")
+    if off > EXACT_ROTATION:
+        warnings.warn(f"{what} is {off:.2g} off a rotation (within {ORTHONORMAL_TOL:g}): re-orthonormalised, the "
+                      "nearest rotation matrix is used", RotationWarning, stacklevel=2)
+    return R if off <= ROUND_OFF else nearest
+
+
+
+def quaternion_matrix(q, what: str = "tool_quaternion") -> np.ndarray:
+    """The rotation of a quaternion (x, y, z, w), normalised: silently when its norm is 1 to
+    EXACT_NORM, with a RotationWarning within ORTHONORMAL_TOL; refused beyond (a typo)."""
+    q = _numbers(q, 4, what, "a quaternion [x, y, z, w]")
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > ORTHONORMAL_TOL:
+        raise PathError(f"{what} must be a unit quaternion [x, y, z, w] (norm 1 to {ORTHONORMAL_TOL:g}), "
+                        f"got norm {norm:.6g}")
+    if abs(norm - 1.0) > EXACT_NORM:
+        warnings.warn(f"{what} has norm {norm:.8g} (within {ORTHONORMAL_TOL:g} of 1): normalised",
+                      RotationWarning, stacklevel=2)
+    return pin.Quaternion(q / norm).toRotationMatrix()   # pin.Quaternion(array) takes (x, y, z, w)
+
+
+def rpy_matrix(rpy_deg, what: str = "tool_rpy_deg") -> np.ndarray:
+    """The rotation of roll, pitch, yaw in degrees: pinocchio's rpyToMatrix, Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = np.radians(_numbers(rpy_deg, 3, what, "[roll, pitch, yaw] in degrees"))
+    return pin.rpy.rpyToMatrix(r, p, y)
+
+
+def _numbers(v, n: int, what: str, shape: str) -> np.ndarray:
+    try:
+        v = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise PathError(f"{what} must be {shape}, got {v!r}") from None
+    if v.shape != (n,) or not np.all(np.isfinite(v)):
+        raise PathError(f"{what} must be {shape} (finite numbers), got {v.tolist()}")
+    return v
+
+
+def rotation_from_table(table: dict, where: str) -> np.ndarray:
+    """The tool rotation of a path table: exactly one of tool_rotation, tool_quaternion and
+    tool_rpy_deg (module docstring), as a rotation matrix; errors and warnings name the table
+    and the field."""
+    given = [key for key in ROTATION_KEYS if key in table]
+    if not given:
+        raise PathError(f"{where}: missing field 'tool_rotation' (the fixed tool orientation: give one of "
+                        f"{', '.join(ROTATION_KEYS)})")
+    if len(given) > 1:
+        raise PathError(f"{where}: fields {' and '.join(repr(k) for k in given)} both give the tool orientation: "
+                        "give one")
+    key = given[0]
+    make = {"tool_rotation": rotation_matrix, "tool_quaternion": quaternion_matrix, "tool_rpy_deg": rpy_matrix}[key]
+    return make(table[key], f"{where}: {key}")
 
 
 # --- pieces --------------------------------------------------------------------------------
@@ -153,7 +235,7 @@ class Stadium(PiecewiseCurve):
             raise PathError("straight_length and diameter must be finite numbers")
         if self.straight_length < 0 or self.diameter <= 0:
             raise PathError("straight_length must be >= 0 and diameter > 0")
-        self.rotation = _rotation(self.rotation)
+        self.rotation = rotation_matrix(self.rotation)
         self._set_pieces(self._stadium_pieces())
 
     def _stadium_pieces(self):
@@ -180,7 +262,7 @@ class Circle(PiecewiseCurve):
         if np.linalg.norm(d) < 1e-9:
             raise PathError("start_direction must not be parallel to normal")
         self.start_direction = d / np.linalg.norm(d)
-        self.rotation = _rotation(rotation)
+        self.rotation = rotation_matrix(rotation)
         self._set_pieces([Arc(self.centre, self.start_direction, np.cross(self.n, self.start_direction),
                               self.radius, 2.0 * np.pi)])
 
@@ -195,7 +277,7 @@ class Polyline(PiecewiseCurve):
         if not np.isfinite(blend_radius) or blend_radius <= 0:
             raise PathError(f"blend_radius must be a finite number > 0 (m), got {blend_radius!r}")
         self.points, self.blend_radius = P, float(blend_radius)
-        self.rotation = _rotation(rotation)
+        self.rotation = rotation_matrix(rotation)
         seg = np.diff(P, axis=0)
         self.segment_lengths = np.linalg.norm(seg, axis=1)
         self.directions = seg / self.segment_lengths[:, None]
@@ -298,13 +380,13 @@ def stadium_from_table(table: dict, where: str) -> Stadium:
     return _build(where, Stadium, centre=_get(table, "centre", where),
                   long_axis=_get(table, "long_axis", where, [0, 1, 0]), normal=_get(table, "normal", where, [0, 0, 1]),
                   straight_length=_number(table, "straight_length", where),
-                  diameter=_number(table, "diameter", where), rotation=_get(table, "tool_rotation", where))
+                  diameter=_number(table, "diameter", where), rotation=rotation_from_table(table, where))
 
 
 def polyline_from_table(table: dict, where: str) -> Polyline:
     check_keys(table, POLYLINE_KEYS, where)
     return _build(where, Polyline, points=_get(table, "points", where),
-                  blend_radius=_number(table, "blend_radius", where), rotation=_get(table, "tool_rotation", where))
+                  blend_radius=_number(table, "blend_radius", where), rotation=rotation_from_table(table, where))
 
 
 def circle_from_table(table: dict, where: str) -> Circle:
@@ -312,4 +394,4 @@ def circle_from_table(table: dict, where: str) -> Circle:
     return _build(where, Circle, centre=_get(table, "centre", where), radius=_number(table, "radius", where),
                   normal=_get(table, "normal", where, [0, 0, 1]),
                   start_direction=_get(table, "start_direction", where, [1, 0, 0]),
-                  rotation=_get(table, "tool_rotation", where))
+                  rotation=rotation_from_table(table, where))

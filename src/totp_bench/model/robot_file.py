@@ -1,7 +1,13 @@
 """The robot file format: a robot folder holds `robot.toml` (the drives, validated here field by
 field) and names its URDF: a file of the folder, or a file inside an installed Python
 distribution (`urdf = { package = ..., file = ... }`). See docs/adding-a-robot.md for the fields
-and units. Every problem is a RobotFileError naming the file and the field at fault."""
+and units. Every problem is a RobotFileError naming the file and the field at fault.
+
+A joint's torque and speed limits come from its drive table (max_speed_rpm, acceleration_curve
+and continuous_curve, in its [[joints]] entry or its motor's table) or, without one, from the
+URDF's <limit effort> and <limit velocity> (flat torque up to the speed limit); a file without
+[[joints]] and [motors] takes every joint's limits from the URDF. Continuous URDF joints are
+unbounded revolute joints (urdf_check.continuous_as_revolute)."""
 
 import importlib.metadata
 import math
@@ -15,7 +21,7 @@ from ..errors import RobotFileError
 from ..tomlfile import load_toml
 from .curves import TorqueSpeedCurve
 from .robot import Drive, Robot
-from .urdf_check import captured_stderr, check_urdf
+from .urdf_check import UrdfJoint, captured_stderr, check_urdf, continuous_as_revolute
 
 
 def list_robots():
@@ -46,6 +52,7 @@ DRIVE_KEYS = ("description", "gear_ratio", "rotor_inertia", "max_speed_rpm", "ac
 JOINT_KEYS = ("name", "motor") + DRIVE_KEYS
 TOP_KEYS = ("robot", "motors", "joints")
 MOTOR_FIELDS = ("rotor_inertia", "max_speed_rpm", "acceleration_curve", "continuous_curve")  # errors name the motor
+DRIVE_TABLE = ("max_speed_rpm", "acceleration_curve", "continuous_curve")  # all three, or the URDF's limits
 
 
 def _check_keys(table: dict, known, where: str):
@@ -140,27 +147,47 @@ def _urdf_path(head: dict, folder: Path, where: str) -> Path:
     return urdf
 
 
-def _build_model(urdf: Path, where: str, massless=()) -> pin.Model:
-    """The pinocchio model of the URDF that field 'urdf' of `where` names, after the checks of
-    urdf_check.py; urdfdom's own stderr lines are captured, never shown."""
-    check_urdf(urdf, set(massless), where)
+def _build_model(urdf: Path, where: str, massless=()):
+    """(pinocchio model, name -> UrdfJoint) of the URDF that field 'urdf' of `where` names, after
+    the checks of urdf_check.py, continuous joints made unbounded revolute ones; urdfdom's own
+    stderr lines are captured, never shown."""
+    joints = check_urdf(urdf, set(massless), where)
+    text, continuous = continuous_as_revolute(urdf)
     named = f"{urdf} (field 'urdf' of {where})"
     with captured_stderr() as err:
         try:
-            model = pin.buildModelFromUrdf(str(urdf))
+            model = pin.buildModelFromXML(text) if text is not None else pin.buildModelFromUrdf(str(urdf))
         except Exception as exc:  # pinocchio raises plain ValueError/RuntimeError on bad XML
             model, why = None, str(exc)
     if model is None:
         extra = " ".join(err[0].split()) if err and err[0].strip() else ""
         raise RobotFileError(f"{named}: pinocchio could not read the URDF ({' '.join(why.split())}"
                              f"{'; ' + extra[:300] if extra else ''})")
-    return model
+    _unbound(model, continuous)
+    return model, joints
 
 
-def _check_chain(model: pin.Model, urdf: Path, where: str):
-    if model.nq != model.nv or any(model.joints[i].nq != 1 for i in range(1, model.njoints)):
-        raise RobotFileError(f"{urdf} (field 'urdf' of {where}): only chains of 1-DoF revolute/prismatic joints "
-                             "are supported (lock the others with locked_joints)")
+def _unbound(model: pin.Model, names):
+    """Infinite position limits for the joints `names` (the URDF's continuous joints)."""
+    lo, hi = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
+    for name in names:
+        i = model.joints[model.getJointId(name)].idx_q
+        lo[i], hi[i] = -math.inf, math.inf
+    model.lowerPositionLimit, model.upperPositionLimit = lo, hi
+
+
+def _check_chain(model: pin.Model, urdf: Path, where: str, joints: dict):
+    """Every joint left must have one degree of freedom (a floating or planar joint has more);
+    the error names each other joint, its URDF type and its degrees of freedom."""
+    bad = [i for i in range(1, model.njoints) if model.joints[i].nq != 1 or model.joints[i].nv != 1]
+    if not bad:
+        return
+    kind = {i: joints[model.names[i]].type if model.names[i] in joints else model.joints[i].shortname() for i in bad}
+    what = ", ".join(f"'{model.names[i]}' ({kind[i]}: {model.joints[i].nv} degrees of freedom)" for i in bad)
+    many = len(bad) > 1
+    raise RobotFileError(f"{urdf} (field 'urdf' of {where}): joint{'s' if many else ''} {what} "
+                         f"{'are' if many else 'is'} not supported: a driven joint has one degree of freedom "
+                         f"(revolute, continuous or prismatic); make {'them' if many else 'it'} fixed in the URDF")
 
 
 def _massless(head: dict, where: str):
@@ -195,12 +222,9 @@ def _lock_joints(model: pin.Model, head: dict, where: str, urdf: Path) -> pin.Mo
             raise RobotFileError(f"{where}: field 'locked_joints': the position of {name!r} must be a finite number, got {value!r}")
         jid = model.getJointId(name)
         jnt = model.joints[jid]
-        if jnt.nq == 1:
-            q_ref[jnt.idx_q] = float(value)
-        elif jnt.nq == 2 and jnt.nv == 1:            # a continuous joint: (cos, sin) of its angle
-            q_ref[jnt.idx_q:jnt.idx_q + 2] = (math.cos(value), math.sin(value))
-        else:
+        if jnt.nq != 1:    # a continuous joint is a revolute one here (_build_model)
             raise RobotFileError(f"{where}: field 'locked_joints': {name!r} is not a joint with one degree of freedom")
+        q_ref[jnt.idx_q] = float(value)
         ids.append(jid)
     if len(ids) == len(names):
         raise RobotFileError(f"{where}: field 'locked_joints' locks every moving joint of {urdf.name}")
@@ -243,8 +267,9 @@ class _Spec:
         return self.number(motor_key, minimum=0.0) * scale
 
 
-def _drive(idx: int, jt, motors: dict, urdf_joint: str, where: str) -> Drive:
-    """The Drive of [[joints]] entry #idx + 1, which must describe URDF joint `urdf_joint`."""
+def _drive(idx: int, jt, motors: dict, urdf_joint: str, where: str, urdf_limits: UrdfJoint, urdf: Path) -> Drive:
+    """The Drive of [[joints]] entry #idx + 1, which must describe URDF joint `urdf_joint` (whose
+    <limit> is `urdf_limits`, used when the entry gives no drive table)."""
     jw = f"{where} [[joints]] #{idx + 1}"
     if not isinstance(jt, dict):
         raise RobotFileError(f"{jw}: must be a table")
@@ -261,22 +286,57 @@ def _drive(idx: int, jt, motors: dict, urdf_joint: str, where: str) -> Drive:
         spec = _Spec(jt, jw, motors[mname], f"{where} [motors.{mname}] (used by joint '{name}')")
     else:
         mname, spec = name, _Spec(jt, jw)
-    gear = spec.number("gear_ratio")  # required: 1 for a direct drive
+    table = _has_drive_table(spec)
+    # with a drive table the gear is required (1 for a direct drive): its curves are motor side;
+    # without one the limits are joint side and the gear only reflects rotor inertia and friction
+    gear = spec.number("gear_ratio", default=None if table else 1.0)
     if gear == 0:
         raise RobotFileError(f"{spec.where('gear_ratio')}: field 'gear_ratio' must not be zero")
     jm = spec.number("rotor_inertia", default=0.0, minimum=0.0)
-    nmax = spec.number("max_speed_rpm", minimum=0.0, strict=True)
+    nmax = spec.number("max_speed_rpm", minimum=0.0, strict=True) if table else None
     fv, fc = spec.friction("viscous", gear), spec.friction("coulomb", gear)
     amax = spec.number("acceleration_limit", default=math.inf, minimum=0.0, strict=True)
-    curves = {}
-    for key in ("acceleration_curve", "continuous_curve"):
-        if key not in spec.merged:
-            raise RobotFileError(f"{spec.where(key)}: missing field '{key}'")
-        pts = _curve(spec.merged[key], spec.where(key), key, nmax)
-        curves[key] = TorqueSpeedCurve.from_motor(pts, abs(gear))
-    drive = Drive(name, mname, gear, jm, nmax, fv, fc, curves["acceleration_curve"], curves["continuous_curve"], amax)
+    if table:
+        acc, cont = (TorqueSpeedCurve.from_motor(_curve(spec.merged[key], spec.where(key), key, nmax), abs(gear))
+                     for key in ("acceleration_curve", "continuous_curve"))
+        drive = Drive(name, mname, gear, jm, nmax, fv, fc, acc, cont, amax)
+    else:
+        effort, velocity = (_urdf_limit(urdf_limits, key, name, urdf, where) for key in ("effort", "velocity"))
+        flat = TorqueSpeedCurve.flat(effort, velocity)   # joint side: the same torque at every speed
+        rpm = velocity * abs(gear) * 60.0 / (2.0 * math.pi)   # the motor speed of the URDF's joint velocity
+        drive = Drive(name, mname, gear, jm, rpm, fv, fc, flat, flat, amax, limit_source="URDF")
     _check_joint_side(drive, spec.where("gear_ratio"))
     return drive
+
+
+def _has_drive_table(spec: _Spec) -> bool:
+    """Whether the joint (or its motor) gives a drive table: all of DRIVE_TABLE, or none of it
+    (then the URDF's limits); a part of it is an error naming the first missing field."""
+    given = [key for key in DRIVE_TABLE if key in spec.merged]
+    if given and len(given) < len(DRIVE_TABLE):
+        key = next(k for k in DRIVE_TABLE if k not in spec.merged)
+        raise RobotFileError(f"{spec.where(key)}: missing field '{key}' (a drive table gives "
+                             f"{', '.join(DRIVE_TABLE)}; without all three the URDF's effort and velocity are the limits)")
+    return bool(given)
+
+
+def _urdf_limit(limits: UrdfJoint, key: str, joint: str, urdf: Path, where: str) -> float:
+    """The URDF's <limit effort> or <limit velocity> of a joint without a drive table: a torque
+    (force) or speed limit, so a positive number."""
+    text = getattr(limits, key)
+    use = "torque" if key == "effort" else "speed"
+    fix = f"give it one in the URDF, or a drive table ({', '.join(DRIVE_TABLE)}) to joint '{joint}' in {where}"
+    if text is None:
+        raise RobotFileError(f"{urdf}: joint '{joint}' has no <limit {key}>, which is its {use} limit as robot.toml "
+                             f"gives it no drive table; {fix}")
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise RobotFileError(f"{urdf}: joint '{joint}': <limit {key}> = {text!r}, which is its {use} limit as robot.toml "
+                             f"gives it no drive table, must be a finite number > 0; {fix}")
+    return value
 
 
 def _check_joint_side(d: Drive, where: str):
@@ -322,13 +382,53 @@ def _default_path(name: str | None, folder: Path, where: str) -> Path | None:
     return found
 
 
-def load_robot(name_or_path) -> Robot:
+def _joint_tables(doc: dict, motors: dict, urdf_joints, urdf: Path, where: str) -> list:
+    """The [[joints]] entries, one per moving URDF joint; without [[joints]] and [motors], one
+    entry per joint holding only its name (every limit from the URDF, no friction, no gear)."""
+    joints = doc.get("joints")
+    if joints is None and not motors:
+        return [{"name": name} for name in urdf_joints]
+    if not isinstance(joints, list) or not joints:
+        raise RobotFileError(f"{where}: missing [[joints]] entries (one per actuated joint; leave out [motors] too "
+                             "to take every joint's limits from the URDF)")
+    if len(joints) != len(urdf_joints):
+        raise RobotFileError(
+            f"{where}: {len(joints)} [[joints]] entries but the URDF {urdf.name} has {len(urdf_joints)} moving joints ({', '.join(urdf_joints)})")
+    return joints
+
+
+def load_robot(name_or_path, check_default_path: bool = True) -> Robot:
     """Load and validate a robot folder (by name on the search path, or a folder path). Every problem is
-    a RobotFileError naming the file and the field at fault."""
+    a RobotFileError naming the file and the field at fault; with check_default_path False, a
+    default_path that is not found is not one: the robot then has none, and its
+    default_path_problem says why (check-robot shows a robot whatever its path)."""
     folder = _resolve(name_or_path)
     toml_path = folder / "robot.toml"
-    doc = load_toml(toml_path, RobotFileError)
-    where = str(toml_path)
+    return robot_from_doc(load_toml(toml_path, RobotFileError), folder, str(toml_path), check_default_path)
+
+
+def robot_from_urdf(urdf, tool_frame: str, name: str | None = None, joints=None, motors=None,
+                    check_default_path: bool = True, **robot_fields) -> Robot:
+    """A Robot built in Python, without a robot folder: the URDF file, the tool frame and the drive
+    data as a robot.toml holds them (docs/adding-a-robot.md): `joints` the [[joints]] tables (a
+    list of dicts: name, motor or gear_ratio, max_speed_rpm, acceleration_curve, ...), `motors` the
+    [motors] tables ({name: dict}); without either, every joint takes the URDF's effort and
+    velocity limits as flat torque and speed limits. robot_fields: the other [robot] fields
+    (locked_joints, massless_links, default_path, description). Checked as a file is: every
+    problem is a RobotFileError naming the field."""
+    urdf = Path(urdf).expanduser().resolve()
+    head = {"urdf": str(urdf), "tool_frame": tool_frame, "name": name or urdf.stem, **robot_fields}
+    doc = {"robot": head}
+    if joints is not None:
+        doc["joints"] = list(joints)
+    if motors is not None:
+        doc["motors"] = dict(motors)
+    return robot_from_doc(doc, urdf.parent, f"robot {head['name']} (built in Python)", check_default_path)
+
+
+def robot_from_doc(doc: dict, folder: Path, where: str, check_default_path: bool = True) -> Robot:
+    """The Robot of a robot.toml's tables (`doc`), its files relative to `folder`; `where` names the
+    source in every error (load_robot: the file; robot_from_urdf: the robot)."""
     _check_keys(doc, TOP_KEYS, where)
     head = doc.get("robot")
     if not isinstance(head, dict):
@@ -338,21 +438,26 @@ def load_robot(name_or_path) -> Robot:
     tool_frame = _field(head, "tool_frame", hw, kind=str)
     urdf = _urdf_path(head, folder, hw)
     massless = _massless(head, hw)
-    model = _lock_joints(_build_model(urdf, hw, massless), head, hw, urdf)
-    _check_chain(model, urdf, hw)
+    model, urdf_limits = _build_model(urdf, hw, massless)
+    model = _lock_joints(model, head, hw, urdf)
+    _check_chain(model, urdf, hw, urdf_limits)
     motors = _motor_tables(doc, where)
-    joints = doc.get("joints")
-    if not isinstance(joints, list) or not joints:
-        raise RobotFileError(f"{where}: missing [[joints]] entries (one per actuated joint)")
     urdf_joints = [model.names[i] for i in range(1, model.njoints)]
-    if len(joints) != len(urdf_joints):
-        raise RobotFileError(
-            f"{where}: {len(joints)} [[joints]] entries but the URDF {urdf.name} has {len(urdf_joints)} moving joints ({', '.join(urdf_joints)})")
-    drives = [_drive(i, jt, motors, urdf_joints[i], where) for i, jt in enumerate(joints)]
+    joints = _joint_tables(doc, motors, urdf_joints, urdf, where)
+    drives = [_drive(i, jt, motors, urdf_joints[i], where, urdf_limits[urdf_joints[i]], urdf)
+              for i, jt in enumerate(joints)]
     model.armature = np.array([d.armature for d in drives])
     if not model.existFrame(tool_frame):
-        raise RobotFileError(f"{hw}: field 'tool_frame' names '{tool_frame}', not a frame of {urdf.name}")
-    default_path = _default_path(_optional_str(head, "default_path", hw), folder, hw)
+        links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]   # the URDF's links, in order
+        raise RobotFileError(f"{hw}: field 'tool_frame' names '{tool_frame}', not a frame of {urdf.name} "
+                             f"(its links: {', '.join(links)})")
+    default_path, problem = None, ""
+    try:
+        default_path = _default_path(_optional_str(head, "default_path", hw), folder, hw)
+    except RobotFileError as exc:
+        if check_default_path:
+            raise
+        problem = str(exc)
     return Robot(name=_optional_str(head, "name", hw) or folder.name, folder=folder, model=model, tool_frame=tool_frame,
-                 drives=drives, default_path=default_path,
+                 drives=drives, default_path=default_path, default_path_problem=problem,
                  description=_optional_str(head, "description", hw) or "")

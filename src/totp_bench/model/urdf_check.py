@@ -10,13 +10,18 @@ Rules (each an error naming the URDF, the link or joint, and the value):
   positive definite for a positive mass, zero for mass 0, or any positive semidefinite matrix for
   a link listed in massless_links;
 - every moving joint has a non-zero finite <axis>, and a <limit> with lower <= upper
-  (revolute and prismatic)."""
+  (revolute and prismatic).
+
+check_urdf also returns the type and the <limit effort> and <limit velocity> of every joint
+that is not fixed (the torque and speed limits of a joint that robot.toml gives no drive table);
+continuous_as_revolute rewrites continuous joints for pinocchio (its docstring says why)."""
 
 import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -68,9 +73,33 @@ def _inertial(link, named: str, declared: bool):
     return mass, I
 
 
-def check_urdf(urdf: Path, massless, where: str):
+@dataclass(frozen=True)
+class UrdfJoint:
+    """A joint that is not fixed, as the URDF's XML gives it: its type, and the text of its
+    <limit effort> [N m or N] and <limit velocity> [rad/s or m/s], None where absent (checked
+    where used: robot_file._urdf_limit, for a joint without a drive table)."""
+    type: str
+    effort: str | None
+    velocity: str | None
+
+
+def _joint_table(root) -> dict:
+    """name -> UrdfJoint of the robot's joints that are not fixed (direct children of <robot>: a
+    <transmission> also holds <joint> elements, naming a joint without a type)."""
+    out = {}
+    for joint in root.findall("joint"):
+        jtype, jname = joint.get("type"), joint.get("name")
+        if jtype == "fixed" or jname is None:
+            continue
+        limit = joint.find("limit")
+        out[jname] = UrdfJoint(jtype, *(None if limit is None else limit.get(key) for key in ("effort", "velocity")))
+    return out
+
+
+def check_urdf(urdf: Path, massless, where: str) -> dict:
     """Raise RobotFileError at the first broken rule of the module docstring. `massless`: the
-    link names robot.toml declares massless; `where`: the robot.toml table that names the URDF."""
+    link names robot.toml declares massless; `where`: the robot.toml table that names the URDF.
+    Returns name -> UrdfJoint of every joint that is not fixed."""
     named = f"{urdf} (field 'urdf' of {where})"
     try:
         root = ET.parse(urdf).getroot()
@@ -111,6 +140,34 @@ def check_urdf(urdf: Path, massless, where: str):
             what = "has no <inertial>" if inert is None else "has mass 0"
             raise RobotFileError(f"{urdf}: link '{cname}' (moved by joint '{jname}') {what}; give its mass and "
                                  f"inertia, or list it in massless_links of {where} if it is meant to be massless")
+    return _joint_table(root)
+
+
+def continuous_as_revolute(urdf: Path):
+    """(URDF text, names): the URDF with every continuous joint written as a revolute one, and
+    the names of those joints; (None, []) when it has none (pinocchio then reads the file itself).
+
+    Why: pinocchio gives a continuous joint two configuration numbers (cos and sin of its angle,
+    nq = 2, nv = 1), where the toolkit's q holds one angle per joint. As a revolute joint it has
+    one; the loader then makes its position limits infinite (robot_file._unbound), so it stays
+    an unbounded revolute joint. The <limit> written here only satisfies urdfdom, which wants
+    lower, upper, effort and velocity on a revolute joint: effort and velocity keep the URDF's
+    values (0 where absent; check_urdf reads them from the original, None there)."""
+    root = ET.parse(urdf).getroot()
+    names = []
+    for joint in root.findall("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ET.SubElement(joint, "limit")
+        limit.set("lower", "-3.141592653589793")
+        limit.set("upper", "3.141592653589793")
+        for key in ("effort", "velocity"):
+            limit.set(key, limit.get(key, "0"))
+        names.append(joint.get("name"))
+    return (ET.tostring(root, encoding="unicode") if names else None), names
 
 
 @contextmanager
