@@ -1,6 +1,8 @@
 """Figures (reports/figures.py): one fixed style per solver (distinct colour and line style, the
 learners thin, the exact solvers dashed) on every per-solver figure, the legend outside the axes,
-and the torque figure drawn from the checker's own samples."""
+the torque figure drawn from the checker's own samples (one per solver), the phase plane's panel
+of differences to the best, titles naming the scenario, readable episode axes, and the PNG, PDF
+and SVG files (reproducible bytes)."""
 
 import json
 import os
@@ -15,9 +17,12 @@ from matplotlib.image import imread
 
 from totp_bench.evaluation.checker import check_profile, check_solution
 from totp_bench.evaluation.metrics import segment_times
+from totp_bench.errors import TotpError
 from totp_bench.reports import figures
 from totp_bench.reports.figures import (EXACT, LEARNERS, SOLVER_STYLES, compute_time_figure, learning_curves_figure,
-                                        phase_plane_figure, solver_style, torque_figure, torque_samples)
+                                        phase_plane_figure, solver_style, torque_figure, torque_figures,
+                                        torque_samples)
+from totp_bench.reports.sweep_files import redraw_figures
 from totp_bench.reports.tables import prepare
 from totp_bench.solvers import REGISTRY, make_solver
 
@@ -90,7 +95,8 @@ class _Store:
 
 def _results():
     """One successful run per registered solver (grid solvers on M = 40), a second iavrl variant
-    (prior knowledge on) and an unknown solver; profiles and learning curves made up."""
+    (prior knowledge on) and an unknown solver, each at N = 40 and 80; profiles and learning curves
+    made up, the execution times in solver-name order (the first, casadi, the best)."""
     s = np.linspace(0.0, 1.0, 41)
     mvc = 2.0 + np.sin(3 * s) ** 2
     rows, arrays = [], {}
@@ -103,11 +109,13 @@ def _results():
                 job = '{"overrides": "{\\"prior\\": true}"}' if prior else "{}"
                 rows.append({"key": key, "solver": name, "status": "feasible", "torque": "constant",
                              "friction": "full", "grid_m": 40.0 if grid else np.nan, "points": pts,
-                             "computation_time": 0.01 * (i + 1) * pts / 40, "job": job, "exact": "true"})
+                             "computation_time": 0.01 * (i + 1) * pts / 40, "job": job, "exact": "true",
+                             "robot": "gsk_rb03a1", "path": "stadium", "discretisation": "uniform",
+                             "execution_time": 1.0 + 0.01 * i})
                 sd = mvc * (1 - s) * s * (0.5 + 0.04 * i)
                 arrays[key] = {"s": s, "sd": sd, "mvc": mvc}
                 if name in ("iql", "iavrl", "q-learning"):
-                    ep = np.arange(0, 200, 10)
+                    ep = np.arange(0, 200, 10) * 2500     # up to 475000: six-digit tick labels
                     arrays[key].update(curve_episode=ep, curve_return=np.sqrt(ep) + i + prior)
     return prepare(pd.DataFrame(rows)), _Store(arrays)
 
@@ -141,7 +149,14 @@ def _legend_outside(fig, ax):
     return lb
 
 
-def test_phase_plane_styles_and_legend_outside(results, tmp_path):
+def _small_figure():
+    fig, ax = figures.plt.subplots(figsize=(2, 1.5))
+    ax.plot([0, 1], [0, 1], label="x")
+    ax.set_title("t")
+    return fig
+
+
+def test_phase_plane_styles_and_legend_outside(results):
     df, store = results
     fig = phase_plane_figure(df, store, "constant", 40.0)
     ax = fig.axes[0]
@@ -151,14 +166,24 @@ def test_phase_plane_styles_and_legend_outside(results, tmp_path):
     # the second iavrl variant: same style, told apart by a marker
     iavrl = dict(seen["iavrl"])
     assert iavrl["iavrl"] in ("None", "", None) and iavrl["iavrl (prior=true)"] not in ("None", "", None)
-    lb = _legend_outside(fig, ax)
+    _legend_outside(fig, ax)
     assert len(ax.get_legend().get_texts()) == len(REGISTRY) + 2 + 1  # + iavrl variant, new solver, MVC
-    # saved with bbox_inches="tight": the PNG is wide enough to hold the legend
+    figures.plt.close(fig)
+
+
+def test_the_saved_file_holds_the_legend_outside(tmp_path):
+    """legend_outside keeps the legend out of the layout (long labels do not narrow the data);
+    the saved file (bbox_inches="tight" over crop_artists) grows to hold it."""
+    fig = _small_figure()
+    ax = fig.axes[0]
+    ax.plot([0, 1], [1, 0], label="a variant label far longer than the axes are wide")
+    figures.legend_outside(ax)
+    lb = _legend_outside(fig, ax)
     r = fig.canvas.get_renderer()
-    tight = fig.get_tightbbox(r)                                     # inches
-    assert tight.x1 * fig.dpi >= lb.x1 - 1
-    path = figures._save(fig, tmp_path / "pp.png")
-    width_in = imread(path).shape[1] / 120                           # _save writes at 120 dpi
+    tight = fig.get_tightbbox(r, bbox_extra_artists=figures.crop_artists(fig))   # inches, as saved
+    assert tight.x1 * fig.dpi >= lb.x1 - 1 and lb.x1 > fig.bbox.x1               # past the figure's edge
+    path = figures._save(fig, tmp_path / "legend.png")
+    width_in = imread(path).shape[1] / figures.DPI
     assert width_in == pytest.approx(tight.width + 0.2, abs=0.05)    # + pad_inches on both sides
 
 
@@ -236,3 +261,132 @@ def test_figures_draw_the_lowest_seed_of_each_variant():
     assert first_seed(g)["key"] == "a"
     assert first_seed(pd.DataFrame({"seed": ["", ""], "key": ["x", "y"]}))["key"] == "x"
     assert first_seed(pd.DataFrame({"key": ["p", "q"]}))["key"] == "p"
+
+
+# --- titles, the difference panel, the episode axis ---------------------------------------------
+
+def _title(fig):
+    return fig._suptitle.get_text()
+
+
+def test_every_figure_title_names_the_scenario_of_its_runs(results):
+    df, store = results
+    scenario = "gsk_rb03a1, path stadium, N = 80, uniform, collocation, torque constant, friction full"
+    pp = phase_plane_figure(df, store, "constant", 40.0)       # the largest N only
+    assert _title(pp) == f"Phase plane, grid M = 40\n{scenario}"
+    assert _title(learning_curves_figure(df, store, "constant")) == f"Learning curves\n{scenario}"
+    assert scenario.replace("N = 80", "N = 40/80") in _title(compute_time_figure(df))
+    figures.plt.close("all")
+
+
+def test_phase_plane_has_a_difference_panel_below_with_two_solvers_or_more(results):
+    df, store = results
+    fig = phase_plane_figure(df, store, "constant", 40.0)
+    assert len(fig.axes) == 2
+    top, diff = fig.axes
+    assert diff.get_position().y1 <= top.get_position().y0                   # below, not over it
+    drawn = {ln.get_label() for ln in top.lines} - {"MVC"}
+    others = {ln.get_label() for ln in diff.lines if not ln.get_label().startswith("_")}
+    assert others == drawn - {"casadi"} and "casadi" in diff.get_title()    # the best: least T
+    # each difference on the best's s: sd - sd_best (the made-up profiles: (0.5 + 0.04 i) mvc s (1 - s))
+    s = np.linspace(0.0, 1.0, 41)
+    mvc = 2.0 + np.sin(3 * s) ** 2
+    i = sorted(REGISTRY).index("reachability")
+    line = next(ln for ln in diff.lines if ln.get_label() == "reachability")
+    np.testing.assert_allclose(line.get_ydata(), mvc * (1 - s) * s * 0.04 * i, atol=1e-12)
+    assert diff.get_yscale() == "linear"                 # these differences span less than 2 decades
+    single = df[df.solver == "reachability"]
+    assert len(phase_plane_figure(single, store, "constant", 40.0).axes) == 1   # nothing to compare
+    figures.plt.close("all")
+
+
+def test_difference_panel_is_symlog_when_the_differences_span_decades():
+    """Two exact solvers 1e-9 apart beside a grid solver 1e-2 off: on a linear axis the exact ones
+    are one line at zero; the symlog axis (linear within 1e-9, a power of ten) tells them apart."""
+    s = np.linspace(0.0, 1.0, 41)
+    sd = 2 * s * (1 - s)
+    offsets = {"reachability": 0.0, "casadi": 1e-9, "grid-dp": -1e-2}
+    rows = [{"key": k, "solver": k, "status": "optimal", "torque": "constant", "grid_m": np.nan, "points": 41,
+             "execution_time": 1.0 + abs(d), "job": "{}", "exact": "true"} for k, d in offsets.items()]
+    store = _Store({k: {"s": s, "sd": sd + d * np.sin(np.pi * s)} for k, d in offsets.items()})
+    fig = phase_plane_figure(prepare(pd.DataFrame(rows)), store, "constant", np.nan)
+    diff = fig.axes[1]
+    assert diff.get_yscale() == "symlog"
+    assert diff.yaxis.get_transform().linthresh == pytest.approx(1e-10)   # at or below the 10th pct
+    assert "reachability" in diff.get_title()
+    figures.plt.close(fig)
+    assert figures.difference_linthresh({"a": np.array([0.0, 1e-3]), "b": np.array([2e-2])}, 1.0) is None
+    assert figures.difference_linthresh({"a": np.array([1e-15]), "b": np.array([1e-2])}, 1.0) is None  # rounding
+
+
+def _boxes_apart(boxes):
+    """Whether window extents, left to right, do not overlap."""
+    boxes = sorted(boxes, key=lambda b: b.x0)
+    return all(a.x1 <= b.x0 for a, b in zip(boxes, boxes[1:]))
+
+
+def test_learning_curve_panels_and_episode_labels_do_not_overlap(results):
+    df, store = results
+    rows = [df[df.solver != "iql"], df[df.solver == "iql"].assign(grid_m=80.0)]  # a second panel
+    fig = learning_curves_figure(pd.concat(rows), store, "constant")
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    assert len(fig.axes) == 2 and _boxes_apart([ax.get_tightbbox(r) for ax in fig.axes])
+    for ax in fig.axes:
+        labels = [t for t in ax.get_xticklabels() if t.get_visible() and t.get_text()]
+        assert 3 <= len(labels) <= 6 and _boxes_apart([t.get_window_extent(r) for t in labels])
+        assert all(t.get_text().endswith("k") or t.get_text() == "0" for t in labels)   # 100k, not 100000
+    suptitle = fig._suptitle.get_window_extent(r)
+    assert all(ax.get_tightbbox(r).y1 <= suptitle.y0 + 1 for ax in fig.axes)   # the title above the panels
+    figures.plt.close(fig)
+
+
+# --- file formats ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("fmt, magic", [("png", b"\x89PNG\r\n\x1a\n"), ("pdf", b"%PDF-"), ("svg", b"<?xml")])
+def test_figure_files_in_each_format_are_reproducible(tmp_path, fmt, magic):
+    a = figures._save(_small_figure(), tmp_path / "a.png", fmt)      # the suffix follows the format
+    b = figures._save(_small_figure(), tmp_path / "b", fmt.upper())
+    assert (a.name, b.name) == (f"a.{fmt}", f"b.{fmt}")
+    assert a.read_bytes().startswith(magic) and a.read_bytes() == b.read_bytes()   # no date, fixed ids
+    assert b"<svg" in a.read_bytes() if fmt == "svg" else True
+    assert sorted(p.name for p in tmp_path.iterdir()) == [a.name, b.name]         # no temporary left
+
+
+def test_a_bad_figure_format_is_one_error_naming_it(tmp_path):
+    with pytest.raises(TotpError, match="'jpeg'.*png, pdf, svg"):
+        figures.check_format("jpeg")
+    fig = _small_figure()
+    with pytest.raises(TotpError, match="'eps'"):
+        figures._save(fig, tmp_path / "x", "eps")
+    figures.plt.close(fig)
+
+    class Store:                     # never read: the format is checked before anything is drawn
+        outdir, csv = tmp_path, tmp_path / "results.csv"
+    with pytest.raises(TotpError, match="'tiff'"):
+        redraw_figures(Store(), figure_format="tiff")
+    assert not any(tmp_path.iterdir())
+
+
+# --- one torque figure per solver ---------------------------------------------------------------
+
+def test_one_torque_figure_per_solver(solved, tmp_path, monkeypatch):
+    """Two solvers: two figures, each titled by its solver and scenario with the legend right of
+    the data; torque_solvers picks some; a name not in the results is a TotpError naming it."""
+    problem, sol = solved
+    rows = [{"key": name, "solver": name, "status": "feasible", "torque": "speed-dependent", "grid_m": np.nan,
+             "points": 60, "job": "{}", "seed": 0, "robot": "gsk_rb03a1"} for name in ("ni-like", "toppra")]
+    rows.append({**rows[0], "key": "bad", "status": "failed"})      # a failed run: never drawn
+    df = prepare(pd.DataFrame(rows).assign(exact="false"))
+    store = _Store({"ni-like": {"s": sol.s, "sd": sol.sd}, "toppra": {"s": sol.s, "sd": 0.9 * sol.sd}})
+    assert [row["key"] for row, _ in figures.torque_runs(df, store)] == ["ni-like", "toppra"]  # every solver
+    with pytest.raises(TotpError, match="grid-dp"):
+        torque_figures(df, store, tmp_path, lambda job: problem, torque_solvers=["toppra", "grid-dp"])
+    drawn = []                        # the figures, not written (the file formats: tests above)
+    monkeypatch.setattr(figures, "_save", lambda fig, path, fmt: drawn.append(fig) or path.with_suffix(f".{fmt}"))
+    made = torque_figures(df, store, tmp_path, lambda job: problem, torque_solvers=["toppra"], figure_format="svg")
+    assert [p.name for p in made] == ["torques_toppra-speed-dependent.svg"]
+    (fig,) = drawn
+    assert _title(fig) == "Joint torques of toppra\ngsk_rb03a1, N = 60, collocation, torque speed-dependent"
+    _legend_outside(fig, fig.axes[1])                               # right of the top-right panel
+    figures.plt.close(fig)
