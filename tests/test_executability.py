@@ -210,7 +210,8 @@ def test_run_prints_one_verdict_naming_torque_and_speed(tmp_path, capsys):
     assert line.startswith(f"limits at 1 kHz: torque {torque:.3g} % over, speed ")
     assert "(worst: joint " in line and line.endswith("executable: no (tolerance 0.5 %; use --certify 0.5)")
     assert not summary.executable[0]          # the same verdict in the file
-    rc = main(["run", "--solver", "ni-like", "--points", "250", "--scheme", "interpolation", "--out", str(tmp_path)])
+    rc = main(["run", "--solver", "ni-like", "--points", "250", "--scheme", "interpolation", "--out", str(tmp_path),
+               "--overwrite"])
     line = _verdict_line(capsys.readouterr().out)
     assert rc == 0 and line.endswith("; executable: yes (tolerance 0.5 %)")
     assert pd.read_csv(tmp_path / "summary.csv").executable[0]
@@ -249,8 +250,13 @@ def test_bad_executability_flags_are_clean_errors(tmp_path, capsys):
 def test_compare_sweeps_both_schemes_with_certification(tmp_path):
     out = tmp_path / "cmp"
     rc = main(["compare", "--solvers", "reachability,ni-like", "--points", "40", "--scheme",
-               "collocation,interpolation", "--certify", "0.5", "--quiet", "--out", str(out)])
+               "collocation,interpolation", "--certify", "0.5", "--quiet", "--out", str(out), "--figure-format", "SVG",
+               "--torque-solvers", "ni-like"])
     assert rc == 0
+    figures = sorted(f.name for f in (out / "figures").iterdir() if f.suffix in (".png", ".svg"))
+    assert figures and all(f.endswith(".svg") for f in figures), figures
+    assert [f for f in figures if f.startswith("torques")] and not [f for f in figures if "reachability" in f and
+                                                                     f.startswith("torques")], figures
     df = pd.read_csv(out / "results.csv")
     assert len(df) == 4 and set(df.scheme) == {"collocation", "interpolation"}
     assert df.certified.all() and (df.certify_tolerance_pct == 0.5).all()

@@ -99,7 +99,7 @@ def test_a_run_without_execute_removes_an_earlier_runs_execution_files(tmp_path)
     assert main(["run", "--solver", "ni-like", "--points", "40", "--execute", "--plants", "robot", "--out",
                  str(out)]) == 0
     assert len(list(out.glob("execution_*.csv"))) == 4
-    assert main(["run", "--solver", "ni-like", "--points", "40", "--out", str(out)]) == 0
+    assert main(["run", "--solver", "ni-like", "--points", "40", "--out", str(out), "--overwrite"]) == 0
     assert not list(out.glob("execution*")), sorted(p.name for p in out.iterdir())
     row = pd.read_csv(out / "summary.csv", keep_default_na=False).iloc[0]
     assert all(row[c] == "" for c in EXECUTION_COLUMNS)

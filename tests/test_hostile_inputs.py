@@ -235,7 +235,7 @@ def test_a_full_disk_leaves_the_run_folder_as_it_was(tmp_path, monkeypatch, caps
             raise OSError(errno.ENOSPC, "No space left on device")
         return real(fd)
     monkeypatch.setattr("totp_bench.atomic.os.fsync", fsync)
-    assert call(["run", "--solver", "reachability", "--points", "40", "--out", str(out)]) == 2
+    assert call(["run", "--solver", "reachability", "--points", "40", "--out", str(out), "--overwrite"]) == 2
     err = one_line_error(capsys)
     assert "No space left on device" in err and "nothing was written, the folder is as it was" in err, err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before      # no new file, no temporary left

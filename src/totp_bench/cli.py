@@ -8,6 +8,7 @@ import argparse
 import dataclasses
 import re
 import sys
+import warnings
 from pathlib import Path
 
 from . import cli_checks, cli_robot
@@ -15,6 +16,9 @@ from .errors import TotpError, one_line
 from .locations import RESULTS, default_results
 from .model.robot import FRICTION_MODES, TORQUE_MODES
 from .problem.scheme import SCHEMES, scheme_problem
+from .reports.export import EXPORT_FORMATS
+
+FIGURE_FORMATS = ("png", "pdf", "svg")   # reports/figures.FIGURE_FORMATS (not imported: matplotlib is slow to load)
 
 EXIT_USAGE = 2
 
@@ -156,10 +160,9 @@ def solver_overrides(args, name):
 
 
 def cmd_run(args):
-    from .evaluation.run import run
-    from .problem.scenario import build
-    from .reports.run_files import write_run
-    from .solvers import make_solver
+    """`run`: the options checked, then api.solve and Result.save (the CLI is a layer over the API)."""
+    from . import api
+    from .reports.run_files import check_run_folder, new_run_folder
     schemes, certify, rate, max_rounds = executability_from_args(args)
     if len(schemes) != 1:
         raise TotpError(f"--scheme {args.scheme!r}: run takes one scheme (compare takes a list)")
@@ -167,38 +170,48 @@ def cmd_run(args):
     if certify is not None and args.no_check:
         raise TotpError("--certify needs the check: drop --no-check")
     cli_checks.check_run_options(args)
+    if args.export_rate is not None:
+        cli_checks.check_rate(args.export_rate, "--export-rate")
     request = cli_checks.execution_request(args)
     cli_checks.check_settings_files([args.solver])
     scenario = scenario_from_args(args)
-    solver = make_solver(args.solver, solver_overrides(args, args.solver))
-    problem = build(scenario)
-    cli_checks.check_grid_size(solver, problem)
+    overrides = solver_overrides(args, args.solver)
+    if args.out:
+        out = Path(args.out)
+        check_run_folder(out, args.overwrite)       # before the solve: a refusal costs nothing
+    else:
+        base = default_results() / "runs" / args.solver
+        out = base if args.overwrite else new_run_folder(base)
+    robot = api.robot_of(scenario.robot)
     if request is not None:   # the plant set and the settings checked before the solve
         from .execution import ExecutionSettings, plant_set
-        plants = plant_set(problem.robot, request[1])
+        plants = plant_set(robot, request[1])
         exec_settings = ExecutionSettings(**request[0])
     from .reports.progress import RunProgress, loading_line
-    progress = None if args.no_progress else RunProgress(solver.name, sys.stderr)
+    progress = None if args.no_progress else RunProgress(args.solver, sys.stderr)
     loading = None if args.no_progress else (lambda name: loading_line(name, sys.stderr))
     try:
-        result = run(problem, solver, check=not args.no_check, rate=rate, certify=certify, max_rounds=max_rounds,
-                     keep_samples=True, progress=progress, loading=loading)
+        res = api.solve(robot, args.path, args.solver, scheme=scenario.scheme, certify=certify, rate=rate,
+                        max_rounds=max_rounds, check=not args.no_check, torque=scenario.torque,
+                        friction=scenario.friction, points=scenario.points,
+                        selective=scenario.discretisation == "selective", unscaled=scenario.unscaled,
+                        headroom=scenario.headroom, model_set=scenario.model_set, progress=progress,
+                        loading=loading, **overrides)
     finally:
         if progress is not None:
             progress.close()
-    out = Path(args.out) if args.out else default_results() / "runs" / args.solver
     from .execution.on_plants import execute_result
-    exset = execute_result(result, plants, exec_settings, request[1]) if request is not None else None
-    write_run(out, result, scenario=vars(scenario), execution=exset)
+    exset = execute_result(res.run, plants, exec_settings, request[1]) if request is not None else None
+    res.save(out, overwrite=True, export_format=args.format, export_rate=args.export_rate, execution=exset)
     from .reports.console import execution_lines, run_lines
-    lines = run_lines(result, out, certify)   # its last line: where the files went
+    lines = run_lines(res.run, out, certify)   # its last line: where the files went
     if exset is not None:
         lines[-1:-1] = execution_lines(exset)
     elif request is not None:
-        lines[-1:-1] = [f"execution: {result.row['exec_reason']}"]
+        lines[-1:-1] = [f"execution: {res.row['exec_reason']}"]
     print("\n".join(lines))
     executed = request is None or (exset is not None and not exset.failed)
-    return 0 if result.solution.ok and result.solution.status != "uncertified" and executed else 1
+    return 0 if res.ok and res.status != "uncertified" and executed else 1
 
 
 def cmd_execute(args):
@@ -269,10 +282,17 @@ def _executor(args):
     return make_executor(args.jobs, args.scheduler, args.timeout, worker_wait=args.worker_wait)
 
 
-def _finish_sweep(store, title, render, quiet):
+def _figure_options(args) -> dict:
+    """--figure-format and --torque-solvers as write_sweep_files and redraw_figures take them."""
+    chosen = _csv_list(args.torque_solvers) if args.torque_solvers else None
+    return {"figure_format": args.figure_format, "torque_solvers": chosen}
+
+
+def _finish_sweep(store, title, render, args):
     from .reports.console import sweep_line
     from .reports.sweep_files import write_sweep_files
-    figures = write_sweep_files(store, render)
+    quiet = args.quiet
+    figures = write_sweep_files(store, render, **_figure_options(args))
     if not quiet:
         print(sweep_line(title, store, figures))
     return 0
@@ -326,7 +346,7 @@ def cmd_compare(args):
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
                       meta={"command": "compare", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
     return _finish_sweep(store, "compare", lambda f: sweep_report(f, "totp-bench comparison", store.read_meta()),
-                         args.quiet)
+                         args)
 
 
 def cmd_reproduce(args):
@@ -347,7 +367,7 @@ def cmd_reproduce(args):
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
                       meta={"command": "reproduce", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
     return _finish_sweep(store, f"reproduce {args.table}",
-                         lambda f: reproduce_report(f, args.table, meta=store.read_meta()), args.quiet)
+                         lambda f: reproduce_report(f, args.table, meta=store.read_meta()), args)
 
 
 def cmd_check(args):
@@ -375,9 +395,16 @@ def cmd_plot(args):
     store = ResultStore(d)    # read and checked whole: a file that is not a results file is one line
     if not len(store.frame):
         raise TotpError(f"{store.csv}: no finished run in it (a header only): nothing to plot")
-    for f in redraw_figures(store):
+    for f in redraw_figures(store, **_figure_options(args)):
         print(f)
     return 0
+
+
+def add_figure_args(p):
+    p.add_argument("--figure-format", default="png", type=str.lower, choices=FIGURE_FORMATS,
+                   help="the figures' file format: png (default), pdf or svg")
+    p.add_argument("--torque-solvers", default=None, metavar="a,b",
+                   help="torque figures of these solvers only (default: one per solver)")
 
 
 def add_sweep_args(p, default_repeat):
@@ -412,7 +439,14 @@ def build_parser():
     r.add_argument("--seed", type=int, default=None)
     r.add_argument("--prior", default=None, choices=["true", "false"], help="learners: prior knowledge on/off")
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a solver setting")
-    r.add_argument("--out", default=None, help=f"output folder (default ./{RESULTS}/runs/SOLVER)")
+    r.add_argument("--out", default=None, help=f"output folder (default ./{RESULTS}/runs/SOLVER, or SOLVER-2, -3, ... "
+                                               "when it holds a run); a folder that holds a run is refused")
+    r.add_argument("--overwrite", action="store_true", help="replace the run in --out (or in runs/SOLVER)")
+    r.add_argument("--format", default="csv", choices=EXPORT_FORMATS,
+                   help="the controller-rate file: csv (default), json or ros-yaml (trajectory_msgs/JointTrajectory "
+                        "fields); a json or yaml file is written beside the checked trajectory_<rate>hz.csv")
+    r.add_argument("--export-rate", type=float, default=None, metavar="HZ",
+                   help="the export's sample rate (default: the check's --rate); the check stays at --rate")
     r.add_argument("--no-check", action="store_true", help="skip the independent 1 kHz torque check")
     r.add_argument("--no-progress", "--quiet", dest="no_progress", action="store_true",
                    help="no progress line on stderr while a learner runs (by default: one line rewritten in place "
@@ -446,12 +480,14 @@ def build_parser():
     add_planning_args(c)
     add_execution_args(c, "compare")
     add_sweep_args(c, 1)
+    add_figure_args(c)
     c.set_defaults(func=cmd_compare)
     rp = sub.add_parser("reproduce", help="the paper's Tables 1-4 beside its published numbers")
     rp.add_argument("table", choices=["table1", "table2", "table3", "table4", "all"])
     rp.add_argument("--points", type=int, default=None, help="small uniform N instead of the paper's 527 selective")
     rp.add_argument("--levels", default=None, help="comma-separated M instead of 500,1000,1500,2000")
     add_sweep_args(rp, 10)
+    add_figure_args(rp)
     rp.set_defaults(func=cmd_reproduce)
     ck = sub.add_parser("check", help="independent torque check of a trajectory.csv or trajectory_<rate>hz.csv "
                                       "(ours or another tool's)")
@@ -481,13 +517,26 @@ def build_parser():
     ex.set_defaults(func=cmd_execute)
     pl = sub.add_parser("plot", help="regenerate the figures of a results folder without re-solving")
     pl.add_argument("results")
+    add_figure_args(pl)
     pl.set_defaults(func=cmd_plot)
     return p
+
+
+def _warning_line(message, category, filename, lineno, line=None):
+    """A warning of ours (a TotpError's sibling: a tool_rotation re-orthonormalised, ...) as one
+    line, like the errors; any other warning as Python writes it."""
+    if category.__module__.startswith("totp_bench"):
+        return f"totp-bench: warning: {one_line(message)}\n"
+    return _PYTHON_FORMAT(message, category, filename, lineno, line)
+
+
+_PYTHON_FORMAT = warnings.formatwarning
 
 
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
+    warnings.formatwarning = _warning_line
     try:
         return args.func(args)
     except TotpError as exc:
@@ -503,6 +552,8 @@ def main(argv=None):
         where = f"{exc.filename}: " if exc.filename else ""
         print(one_line(f"totp-bench: error: {where}{' '.join(str(exc.strerror or exc).split())}"), file=sys.stderr)
         return EXIT_USAGE
+    finally:
+        warnings.formatwarning = _PYTHON_FORMAT
 
 
 if __name__ == "__main__":

@@ -14,9 +14,9 @@ SCHEDULER = re.compile(r"(tcp|tls|ws|wss|ucx)://[^\s:/]+:\d{1,5}")   # Dask's ne
 MAX_JOBS = 256   # --jobs: local processes at once
 
 
-def check_rate(rate: float):
+def check_rate(rate: float, option: str = "--rate"):
     if not (math.isfinite(rate) and MIN_RATE <= rate <= MAX_RATE):
-        raise TotpError(f"--rate {rate:g}: must be a controller rate in [{MIN_RATE:g}, {MAX_RATE:g}] Hz")
+        raise TotpError(f"{option} {rate:g}: must be a controller rate in [{MIN_RATE:g}, {MAX_RATE:g}] Hz")
 
 
 def check_sweep_args(args):

@@ -54,6 +54,16 @@ def trajectory(problem, s, sd) -> Trajectory:
 EXACT_COLUMNS = ("t", "s", "sd")   # written to 17 digits in the trajectory files (atomic.frame_text)
 
 
+def exact_columns(n: int, kind: str):
+    """The columns written to 17 digits: t, s and sd of every trajectory file (a check re-integrates
+    them), and in trajectory.csv (kind "grid") the joint states too, so that the grid file reads back
+    bit for bit (TimedTrajectory at the grid times equals it to round-off). The controller-rate file
+    keeps 10 digits for q, qd and qdd (well below any encoder's resolution; a smaller file)."""
+    if kind != "grid":
+        return EXACT_COLUMNS
+    return EXACT_COLUMNS + tuple(f"{name}_{j + 1}" for name in ("q", "qd", "qdd") for j in range(n))
+
+
 def trajectory_columns(n: int):
     cols = ["t", "s", "sd", "sdd"]
     for name in ("q", "qd", "qdd", "tau", "tau_max"):
@@ -80,8 +90,8 @@ def controller_table(samples) -> np.ndarray:
 # --- the header of trajectory.csv and trajectory_<rate>hz.csv --------------------------------------
 HEADER_TITLE = "totp-bench trajectory"
 HEADER_KEYS = ("kind", "robot", "robot_folder", "path", "path_file", "torque", "friction", "scheme",
-               "discretisation", "points", "initial_points", "solver", "status", "rate_hz", "tolerance_pct",
-               "certified", "rows", "joints", "joint_types", "units", "version")
+               "discretisation", "points", "initial_points", "solver", "status", "rate_hz", "check_rate_hz",
+               "tolerance_pct", "certified", "rows", "joints", "joint_types", "units", "version")
 UNITS = ("t s, s 1 (path parameter), sd 1/s, sdd 1/s^2; revolute joints: q rad, qd rad/s, qdd rad/s^2, "
          "tau and tau_max N m; prismatic joints: q m, qd m/s, qdd m/s^2, tau and tau_max N")
 

@@ -1,0 +1,299 @@
+"""The public Python API (re-exported by totp_bench/__init__.py): the CLI's `run` and `compare` as
+functions, with the CLI's names.
+
+    import totp_bench as tb
+    res = tb.solve("gsk_rb03a1", solver="reachability", scheme="interpolation", certify=0.5)
+    res.status, res.T, res.computation_time, res.executable
+    q = res.trajectory(0.1); qd = res.trajectory(0.1, order=1); tau = res.trajectory.torque(0.1)
+    df = tb.compare("gsk_rb03a1", solvers=["reachability", "toppra", "socp"], points=200)
+
+`robot` is a robot name (totp-bench robots), a robot folder, or a Robot (load_robot, or
+model.robot_build.robot_from_urdf in Python); `path` a path name, a path file, a JointPath (the
+builders of model/path_build.py: cartesian_waypoints, circle, stadium, joint_waypoints) or None
+(the robot's default path). Every bad input raises a TotpError subclass with the one-line message
+the CLI prints. docs/api.md is the tutorial."""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .errors import TotpError
+
+SUMMARY_FIELDS = ("status", "T", "computation_time", "executable", "certified", "max_violation_pct")
+
+
+def robot_of(robot):
+    """A Robot from a name, a folder or a Robot."""
+    from .model.robot import Robot
+    if isinstance(robot, Robot):
+        return robot
+    if not isinstance(robot, (str, Path)):
+        raise TotpError(f"robot {robot!r}: give a robot name, a robot folder or a Robot")
+    from .model.robot_file import load_robot
+    return load_robot(robot)
+
+
+def path_of(path, robot):
+    """A JointPath from None (the robot's default path), a name, a file or a JointPath."""
+    from .model.path import JointPath
+    if isinstance(path, JointPath):
+        if getattr(path, "n", robot.nq) != robot.nq:
+            raise TotpError(f"path {path.name}: {path.n} joints, robot {robot.name} has {robot.nq}")
+        return path
+    if path is not None and not isinstance(path, (str, Path)):
+        raise TotpError(f"path {path!r}: give a path name, a path file or a path object (totp_bench.path_build)")
+    from .problem.scenario import load_scenario_path
+    return load_scenario_path(robot, None if path is None else str(path))
+
+
+def path_source(path, given) -> str:
+    """What run.json and the trajectory files record as the path used: the file (the one given,
+    or the robot's default), else the path's name (built in Python)."""
+    src = getattr(path, "source", "") or ""
+    if src:
+        return str(Path(src).resolve())
+    if isinstance(given, (str, Path)):
+        from .model.path_file import find_path_file
+        return str(find_path_file(given).resolve())
+    return f"{path.name} (built in Python)"
+
+
+def problem(robot="gsk_rb03a1", path=None, *, torque="speed-dependent", friction="full", points=None,
+            selective=False, unscaled=False, scheme="collocation", headroom=None, model_set=None):
+    """The DiscreteProblem of a robot and path: N points (`points`; uniform, or the selective
+    target with selective=True; default: selective, the paper's 527), the torque and friction
+    modes, the constraint scheme, planning headroom ('torque=0.1,speed=0.05', a dict or a pair)
+    and a model set to plan robustly on (a name or a file)."""
+    from .problem.models import Headroom
+    from .problem.scenario import Scenario, build
+    rb = robot_of(robot)
+    pa = path_of(path, rb)
+    if isinstance(headroom, str):
+        hr = tuple(Headroom.parse(headroom, "headroom"))
+    elif isinstance(headroom, dict):
+        hr = tuple(Headroom(**headroom).checked())
+    else:
+        hr = tuple(Headroom(*headroom).checked()) if headroom is not None else (0.0, 0.0)
+    disc = "uniform" if (points is not None and not selective) else "selective"
+    if unscaled and (disc != "selective" or points is not None):
+        raise TotpError("unscaled: the paper's raw selective thresholds take no points; give selective=True alone")
+    sc = Scenario(robot=str(rb.folder), path=None, torque=torque, friction=friction, discretisation=disc,
+                  points=points, unscaled=unscaled, scheme=scheme, headroom=hr,
+                  model_set=None if model_set is None else str(model_set))
+    return build(sc, robot=rb, path=pa)
+
+
+@dataclasses.dataclass
+class Result:
+    """One solve, checked (evaluation.run.RunResult), with its summary figures as attributes and
+    its trajectory as a function of time (TimedTrajectory)."""
+    run: object                    # evaluation.run.RunResult
+    scenario: dict                 # what run.json records: robot, path actually used, limits, N, scheme
+    _trajectory: object = None
+
+    @property
+    def row(self) -> dict:
+        """The summary row (the columns of summary.csv and of a compare's results.csv)."""
+        return self.run.row
+
+    @property
+    def status(self) -> str:
+        return self.run.solution.status
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.run.solution.ok)
+
+    @property
+    def T(self) -> float:
+        """The execution time [s] (nan for a failed solve)."""
+        v = self.row["execution_time"]
+        return float(v) if v != "" else float("nan")
+
+    def _num(self, key):
+        v = self.row.get(key, "")
+        return float(v) if v not in ("", None) else float("nan")
+
+    @property
+    def computation_time(self) -> float:
+        return self._num("computation_time")
+
+    @property
+    def build_time(self) -> float:
+        return self._num("build_time")
+
+    @property
+    def solve_time(self) -> float:
+        return self._num("solve_time")
+
+    @property
+    def load_time(self) -> float:
+        return self._num("load_time")
+
+    @property
+    def max_violation_pct(self) -> float:
+        return self._num("max_violation_pct")
+
+    @property
+    def executable(self) -> bool | None:
+        """The check's verdict at its rate (None without a check)."""
+        v = self.row.get("executable", "")
+        return None if v == "" else bool(v)
+
+    @property
+    def certified(self) -> bool | None:
+        """With certify: whether the certification passed (None when not asked)."""
+        v = self.row.get("certified", "")
+        return None if v == "" else bool(v)
+
+    @property
+    def check(self):
+        """The independent check (evaluation.checker.CheckReport) or None."""
+        return self.run.check
+
+    @property
+    def problem(self):
+        """The problem solved (after certified refinement: the refined one)."""
+        return self.run.problem
+
+    @property
+    def solution(self):
+        return self.run.solution
+
+    @property
+    def trajectory(self):
+        """q, qd, qdd and the torque at any time (evaluation.timed.TimedTrajectory); a failed
+        solve has none (TotpError)."""
+        if not self.ok:
+            raise TotpError(f"{self.row['solver']}: {self.status} ({self.run.solution.reason or 'no profile'}): "
+                            "no trajectory")
+        if self._trajectory is None:
+            from .evaluation.timed import TimedTrajectory
+            sol = self.run.solution
+            self._trajectory = TimedTrajectory.of_problem(self.problem, sol.s, sol.sd, name=sol.solver)
+        return self._trajectory
+
+    def summary(self) -> dict:
+        return {k: getattr(self, k) for k in SUMMARY_FIELDS}
+
+    def __repr__(self):
+        s = self.row
+        return (f"Result({s['solver']} on {s['robot']} / {s['path']}: {self.status}, T = {self.T:.6g} s, "
+                f"computation {self.computation_time:.3g} s, executable {self.executable})")
+
+    def execute(self, plants=None, **settings):
+        """Execute the trajectory in closed loop (execution/: the controller at the check's rate on
+        the robot, and on every plant of the model set `plants`: a name, a file or "robot");
+        `settings` those of execution.ExecutionSettings (mode, bandwidth, setpoints, substeps,
+        torque_rate). Returns the execution.on_plants.ExecutionSet, which save(execution=...)
+        writes."""
+        from .execution import ExecutionSettings, plant_set
+        from .execution.on_plants import execute_result
+        if self.run.check is None:
+            raise TotpError("execute: the run has no check at a controller rate (solve with check=True)")
+        exset = execute_result(self.run, plant_set(self.problem.robot, plants), ExecutionSettings(**settings), plants)
+        if exset is None or exset.failed:
+            raise TotpError(f"execute: {self.row.get('exec_reason') or 'the execution failed'}")
+        return exset
+
+    def save(self, folder, overwrite=False, export_format="csv", export_rate=None, execution=None):
+        """Write the run's files into `folder` (reports/run_files.py: summary, trajectory.csv, the
+        controller-rate file in `export_format` csv|json|ros-yaml at `export_rate` Hz (default: the
+        check's rate)); a folder that holds a run already is refused unless overwrite. Returns the
+        files written."""
+        from .reports.run_files import check_run_folder, write_run
+        folder = Path(folder)
+        check_run_folder(folder, overwrite)
+        return write_run(folder, self.run, scenario=self.scenario, execution=execution, export_format=export_format,
+                         export_rate=export_rate)
+
+
+def solve(robot="gsk_rb03a1", path=None, solver="reachability", *, scheme="collocation", certify=None,
+          rate=1000.0, max_rounds=10, check=True, torque="speed-dependent", friction="full", points=None,
+          selective=False, unscaled=False, headroom=None, model_set=None, progress=None, loading=None,
+          **settings) -> Result:
+    """Solve one problem with one solver, check it independently and return a Result (the CLI's
+    `run`; the same names: `scheme`, `certify` TOL [%], `rate` [Hz] of the check, `max_rounds`,
+    `points`, `selective`, `headroom`, `model_set`). `settings` are the solver's (totp-bench
+    settings SOLVER: levels, seed, prior, episodes, ...)."""
+    import math
+    from .evaluation.run import run
+    from .solvers.settings import make_solver
+    if certify is not None and not (isinstance(certify, (int, float)) and math.isfinite(certify) and certify > 0):
+        raise TotpError(f"certify {certify!r}: the tolerance must be a positive percentage")
+    if certify is not None and not check:
+        raise TotpError("certify needs the check: drop check=False")
+    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and 1.0 <= rate <= 1e6):
+        raise TotpError(f"rate {rate!r}: must be a controller rate in [1, 1e6] Hz")
+    if not (isinstance(max_rounds, int) and max_rounds >= 1):
+        raise TotpError(f"max_rounds {max_rounds!r}: must be at least 1")
+    sv = make_solver(solver, settings)
+    rb = robot_of(robot)
+    pr = problem(rb, path, torque=torque, friction=friction, points=points, selective=selective, unscaled=unscaled,
+                 scheme=scheme, headroom=headroom, model_set=model_set)
+    _check_grid_size(sv, pr)
+    result = run(pr, sv, check=check, rate=float(rate), certify=certify, max_rounds=max_rounds, keep_samples=True,
+                 progress=progress, loading=loading)
+    scenario = {"robot": rb.name, "robot_folder": str(rb.folder), "path": path_source(pr.path, path),
+                "torque": torque, "friction": friction, "discretisation": pr.disc.kind,
+                "points": points, "unscaled": unscaled, "scheme": scheme, "headroom": [float(x) for x in pr.headroom],
+                "model_set": None if model_set is None else str(model_set)}
+    return Result(result, scenario)
+
+
+def compare(robot="gsk_rb03a1", path=None, solvers="all", *, schemes=("collocation",), certify=None, rate=1000.0,
+            max_rounds=10, torque="speed-dependent", friction="full", points=None, selective=False,
+            headroom=None, model_set=None, settings=None, skip_unavailable=True) -> pd.DataFrame:
+    """Every solver (and scheme) on one problem, in this process: the problem is built once per
+    scheme and every solver gets the same one; a solver that fails is a failed row with its reason.
+    Returns the summary rows (the columns of results.csv) as a DataFrame, one per solver and
+    scheme. `settings`: {solver: {key: value}}. For sweeps over modes, N and seeds, in parallel,
+    resumable: the CLI's `totp-bench compare` (experiments/)."""
+    from .evaluation.run import run
+    from .solvers import REGISTRY, UNAVAILABLE
+    from .solvers.settings import make_solver
+    names = sorted(REGISTRY) if solvers == "all" else ([solvers] if isinstance(solvers, str) else list(solvers))
+    if not names:
+        raise TotpError("compare: name at least one solver (or 'all')")
+    unknown = [n for n in (settings or {}) if n not in names]
+    if unknown:
+        raise TotpError(f"compare: settings for {unknown[0]!r}, which is not among the solvers compared")
+    schemes = [schemes] if isinstance(schemes, str) else list(schemes)
+    made = {n: make_solver(n, (settings or {}).get(n)) for n in names if not (skip_unavailable and n in UNAVAILABLE)}
+    rb = robot_of(robot)
+    rows = []
+    for sc in schemes:
+        pr = problem(rb, path, torque=torque, friction=friction, points=points, selective=selective, scheme=sc,
+                     headroom=headroom, model_set=model_set)
+        for name, sv in made.items():
+            try:
+                _check_grid_size(sv, pr)
+                rows.append(run(pr, sv, rate=float(rate), certify=certify, max_rounds=max_rounds).row)
+            except TotpError as exc:   # a solver that cannot take this problem: a failed row, the others go on
+                rows.append({"solver": name, "robot": rb.name, "path": pr.path.name, "scheme": sc, "status": "failed",
+                             "reason": str(exc)})
+    from .evaluation.run import SUMMARY_COLUMNS
+    return typed(pd.DataFrame(rows).reindex(columns=SUMMARY_COLUMNS))
+
+
+def typed(frame: pd.DataFrame) -> pd.DataFrame:
+    """Summary rows as a table: blank cells ("", None) as NaN, and a column of numbers (and
+    blanks) as floats, as results.csv reads back."""
+    out = {}
+    for col in frame.columns:
+        values = frame[col].astype(object).where(~frame[col].isin(["", None]), np.nan)
+        try:
+            out[col] = pd.to_numeric(values)
+        except (ValueError, TypeError):
+            out[col] = values
+    return pd.DataFrame(out, index=frame.index)
+
+
+def _check_grid_size(solver, problem):
+    """A grid solver's N x (M + 1) within solvers.settings.MAX_GRID_CELLS (the memory it costs)."""
+    from .solvers.settings import grid_size_problem
+    bad = grid_size_problem(problem.N, getattr(solver.settings, "levels", None)) if solver.capabilities.grid else ""
+    if bad:
+        raise TotpError(bad)
