@@ -114,7 +114,7 @@ def test_reproduce_table1_small(tmp_path, monkeypatch):
     monkeypatch.setenv("TOTP_BENCH_HOME", str(home))
     out = tmp_path / "rep"
     assert main(["reproduce", "table1", "--repeat", "2", "--points", "40", "--levels", "60", "--quiet",
-                 "--out", str(out)]) == 0
+                 "--out", str(out), "--torque-solvers", "iavrl"]) == 0    # one torque figure: 1-2 s each
     df = pd.read_csv(out / "results.csv")
     learners, grid_once, continuous = ("iql", "iavrl", "iavrl-plus"), ("nigm", "grid-dp"), \
         ("ni-like", "reachability", "toppra", "socp", "scp", "casadi")

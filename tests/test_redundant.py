@@ -126,10 +126,10 @@ def test_reachability_is_exact_against_casadi(runs):
 def test_compare_and_plot(tmp_path):
     out = tmp_path / "cmp"
     assert main(["compare", "--solvers", "reachability,nigm", "--robot", "xarm7", "--points", "40", "--levels", "100",
-                 "--out", str(out), "--quiet"]) == 0
+                 "--out", str(out), "--quiet", "--torque-solvers", "nigm"]) == 0
     df = pd.read_csv(out / "results.csv")
     assert set(df.solver) == {"reachability", "nigm"} and df.status.isin(["optimal", "feasible"]).all()
     report = (out / "report.md").read_text()
     assert "The robot xarm7: UFACTORY xArm 7" in report and "GSK-RB03A1" not in report
-    assert main(["plot", str(out)]) == 0
+    assert main(["plot", str(out), "--torque-solvers", "reachability"]) == 0
     assert any(p.name.startswith("torques_") for p in out.rglob("*.png"))

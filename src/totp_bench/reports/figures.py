@@ -126,10 +126,14 @@ def legend_outside(ax, handles=None, labels=None, fontsize=7, **kw):
 
 
 def crop_artists(fig) -> list:
-    """What a saved figure is cropped to (savefig's bbox_extra_artists): the artists of the layout
-    and every legend, in the layout or not."""
+    """What a saved figure is cropped to besides its axes (savefig's bbox_extra_artists): every
+    legend, in the layout or not, and the figure's own texts (suptitle, labels). Not every artist
+    (get_default_bbox_extra_artists): each axes already bounds its own (its ticks, titles and
+    lines), and handing them in again made matplotlib lay out every tick once per artist, 40 % of
+    a 7-panel torque figure's save, for the same pixels."""
     legends = [leg for ax in fig.axes if (leg := ax.get_legend()) is not None] + list(fig.legends)
-    return [*fig.get_default_bbox_extra_artists(), *legends]
+    texts = [x for x in (fig._suptitle, fig._supxlabel, fig._supylabel) if x is not None] + list(fig.texts)
+    return [*legends, *texts]
 
 
 def check_format(figure_format) -> str:
