@@ -32,7 +32,7 @@ def cols(name, n=6):
 
 def test_public_names_and_result(solved):
     res, _ = solved
-    for name in ("solve", "compare", "problem", "Result", "TimedTrajectory", "load_robot", "load_path", "stadium",
+    for name in ("solve", "compare", "discrete_problem", "robot_from_urdf", "Result", "TimedTrajectory", "load_robot", "load_path", "stadium",
                  "circle", "cartesian_waypoints", "joint_waypoints"):
         assert name in dir(tb) and getattr(tb, name) is not None
     assert res.status == "optimal" and res.ok and res.check is not None
@@ -40,6 +40,13 @@ def test_public_names_and_result(solved):
     assert res.computation_time > 0 and res.executable in (True, False)
     with pytest.raises(AttributeError):
         tb.no_such_name
+    import totp_bench.problem.models  # noqa: F401  - a subpackage import must not shadow an export
+    pr = tb.discrete_problem("gsk_rb03a1", points=30, model_set="robot")   # the CLI's --model-set robot
+    assert pr.N == 30 and len(pr.models) >= 1
+    for bad, match in ((dict(rate=0), "rate 0"), (dict(max_rounds=0), "max_rounds"), (dict(certify=-1), "certify"),
+                       (dict(headroom={"torq": 0.1}), "headroom")):
+        with pytest.raises(TotpError, match=match):
+            tb.solve("gsk_rb03a1", points=30, **bad)
 
 
 def test_trajectory_at_grid_times_is_trajectory_csv(solved):
@@ -109,10 +116,23 @@ def test_built_path_equals_the_path_file():
         tb.circle(robot, centre=[0.38, 0.0, 0.3], radius=0.05, q_seed=[0.0, 0.0])
 
 
+def test_a_waypoints_path_file_is_recorded_as_its_file(tmp_path):
+    robot = tb.load_robot("gsk_rb03a1")
+    f = tmp_path / "wp.toml"
+    f.write_text('[path]\ntype = "joint-waypoints"\nwaypoints_deg = [[0, 10, 20, 0, 30, 0], [20, 0, 10, 10, 40, 5]]\n')
+    res = tb.solve(robot, tb.load_path(f, robot), "reachability", points=30, check=False)
+    assert res.scenario["path"] == str(f.resolve())
+    other = tb.load_robot("ur5")
+    with pytest.raises(TotpError, match="built for robot"):
+        tb.solve(other, tb.circle(robot, [0.38, 0.0, 0.3], 0.05, np.radians(SEED_DEG)), points=30)
+
+
 def test_compare_is_a_dataframe():
     df = tb.compare("gsk_rb03a1", solvers=["reachability", "toppra"], points=N)
     assert isinstance(df, pd.DataFrame) and list(df["solver"]) == ["reachability", "toppra"]
     assert df.loc[0, "status"] == "optimal" and df["execution_time"].dtype == float
+    both = tb.compare("gsk_rb03a1", solvers="reachability", torque="constant,speed-dependent", points=30)
+    assert list(both["torque"]) == ["constant", "speed-dependent"] and (both["status"] == "optimal").all()
     T_best, T_toppra = df.loc[0, "execution_time"], df.loc[1, "execution_time"]
     assert T_best * (1 - 1e-9) <= T_toppra < 1.02 * T_best     # the proven optimum is a lower bound
     with pytest.raises(TotpError, match="not among the solvers"):

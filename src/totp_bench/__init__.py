@@ -10,7 +10,9 @@ The public API (docs/api.md), with the CLI's names; the CLI (`totp-bench run`) i
     traj(0.1), traj(0.1, order=1), traj.torque(0.1), traj.duration, traj.sample(1000.0)
     df = tb.compare("gsk_rb03a1", solvers=["reachability", "toppra", "socp"], points=200)
 
-Names are loaded on first use (PEP 562), so `import totp_bench` stays light for the CLI.
+Names are loaded on first use (PEP 562), so `import totp_bench` stays light for the CLI. No
+export shares a name with a subpackage (model, problem, solvers, ...): importing one sets the
+package attribute of that name, which would replace the function.
 
 Layers (imports point down this list only): model -> problem -> solvers -> evaluation ->
 experiments -> reports -> api and cli.
@@ -19,7 +21,7 @@ experiments -> reports -> api and cli.
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "solve": "api", "compare": "api", "problem": "api", "Result": "api",
+    "solve": "api", "compare": "api", "discrete_problem": "api", "Result": "api",
     "TimedTrajectory": "evaluation.timed",
     "load_robot": "model.robot_file", "robot_from_urdf": "model.robot_file", "Robot": "model.robot",
     "load_path": "model.path_file",
@@ -34,8 +36,7 @@ def __getattr__(name):
     if name not in _EXPORTS:
         raise AttributeError(f"module 'totp_bench' has no attribute {name!r}")
     import importlib
-    module = importlib.import_module(f".{_EXPORTS[name]}", __name__)
-    value = module if name == "solvers" else getattr(module, name)
+    value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
     globals()[name] = value
     return value
 

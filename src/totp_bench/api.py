@@ -7,11 +7,11 @@ functions, with the CLI's names.
     q = res.trajectory(0.1); qd = res.trajectory(0.1, order=1); tau = res.trajectory.torque(0.1)
     df = tb.compare("gsk_rb03a1", solvers=["reachability", "toppra", "socp"], points=200)
 
-`robot` is a robot name (totp-bench robots), a robot folder, or a Robot (load_robot, or
-model.robot_build.robot_from_urdf in Python); `path` a path name, a path file, a JointPath (the
-builders of model/path_build.py: cartesian_waypoints, circle, stadium, joint_waypoints) or None
-(the robot's default path). Every bad input raises a TotpError subclass with the one-line message
-the CLI prints. docs/api.md is the tutorial."""
+`robot` is a robot name (totp-bench robots), a robot folder, or a Robot (tb.load_robot, or
+tb.robot_from_urdf in Python); `path` a path name, a path file, a JointPath (tb.load_path, or the
+builders of model/path_build.py: tb.cartesian_waypoints, tb.circle, tb.stadium,
+tb.joint_waypoints) or None (the robot's default path). Every bad input raises a TotpError
+subclass with the one-line message the CLI prints. docs/api.md is the tutorial."""
 
 import dataclasses
 from pathlib import Path
@@ -36,52 +36,73 @@ def robot_of(robot):
 
 
 def path_of(path, robot):
-    """A JointPath from None (the robot's default path), a name, a file or a JointPath."""
+    """A JointPath from None (the robot's default path), a name, a file or a JointPath (of this
+    robot: a Cartesian path's IK runs on the robot it was built for)."""
     from .model.path import JointPath
     if isinstance(path, JointPath):
         if getattr(path, "n", robot.nq) != robot.nq:
             raise TotpError(f"path {path.name}: {path.n} joints, robot {robot.name} has {robot.nq}")
+        own = getattr(path, "robot", None)
+        if own is not None and own is not robot and (own.name, str(own.folder)) != (robot.name, str(robot.folder)):
+            raise TotpError(f"path {path.name}: built for robot {own.name} ({own.folder}), not {robot.name}: "
+                            "build it again with this robot")
         return path
     if path is not None and not isinstance(path, (str, Path)):
-        raise TotpError(f"path {path!r}: give a path name, a path file or a path object (totp_bench.path_build)")
+        raise TotpError(f"path {path!r}: give a path name, a path file or a path object (tb.load_path, tb.stadium, "
+                        "tb.circle, tb.cartesian_waypoints, tb.joint_waypoints)")
     from .problem.scenario import load_scenario_path
     return load_scenario_path(robot, None if path is None else str(path))
 
 
-def path_source(path, given) -> str:
+def path_source(path, given, robot) -> str:
     """What run.json and the trajectory files record as the path used: the file (the one given,
-    or the robot's default), else the path's name (built in Python)."""
+    the robot's default, or the one a path object was loaded from), else the path's name (built
+    in Python: reports.run_files.BUILT_IN_PYTHON)."""
+    from .reports.run_files import BUILT_IN_PYTHON
     src = getattr(path, "source", "") or ""
     if src:
         return str(Path(src).resolve())
     if isinstance(given, (str, Path)):
         from .model.path_file import find_path_file
         return str(find_path_file(given).resolve())
-    return f"{path.name} (built in Python)"
+    if given is None and robot.default_path is not None:
+        return str(Path(robot.default_path).resolve())
+    return f"{path.name} {BUILT_IN_PYTHON}"
 
 
-def problem(robot="gsk_rb03a1", path=None, *, torque="speed-dependent", friction="full", points=None,
-            selective=False, unscaled=False, scheme="collocation", headroom=None, model_set=None):
+def _headroom(headroom) -> tuple:
+    """(torque, speed) fractions from None, 'torque=0.1,speed=0.05', a dict or a pair."""
+    from .problem.models import Headroom
+    if headroom is None:
+        return (0.0, 0.0)
+    if isinstance(headroom, str):
+        return tuple(Headroom.parse(headroom, "headroom"))
+    try:
+        hr = Headroom(**headroom) if isinstance(headroom, dict) else Headroom(*headroom)
+    except TypeError:
+        raise TotpError(f"headroom {headroom!r}: give torque and speed fractions ('torque=0.1,speed=0.05', "
+                        "{'torque': 0.1, 'speed': 0.05} or (0.1, 0.05))") from None
+    return tuple(hr.checked())
+
+
+def discrete_problem(robot="gsk_rb03a1", path=None, *, torque="speed-dependent", friction="full", points=None,
+                     selective=False, unscaled=False, scheme="collocation", headroom=None, model_set=None):
     """The DiscreteProblem of a robot and path: N points (`points`; uniform, or the selective
     target with selective=True; default: selective, the paper's 527), the torque and friction
     modes, the constraint scheme, planning headroom ('torque=0.1,speed=0.05', a dict or a pair)
-    and a model set to plan robustly on (a name or a file)."""
-    from .problem.models import Headroom
+    and a model set to plan robustly on (a name, a file, or "robot": the robot's own plants.toml)."""
+    from .execution.on_plants import model_set_path
     from .problem.scenario import Scenario, build
     rb = robot_of(robot)
     pa = path_of(path, rb)
-    if isinstance(headroom, str):
-        hr = tuple(Headroom.parse(headroom, "headroom"))
-    elif isinstance(headroom, dict):
-        hr = tuple(Headroom(**headroom).checked())
-    else:
-        hr = tuple(Headroom(*headroom).checked()) if headroom is not None else (0.0, 0.0)
+    hr = _headroom(headroom)
     disc = "uniform" if (points is not None and not selective) else "selective"
-    if unscaled and (disc != "selective" or points is not None):
-        raise TotpError("unscaled: the paper's raw selective thresholds take no points; give selective=True alone")
+    if unscaled and not (selective and points is None):
+        raise TotpError("unscaled: the paper's raw selective thresholds take no points; give selective=True "
+                        "and no points (--selective --unscaled)")
     sc = Scenario(robot=str(rb.folder), path=None, torque=torque, friction=friction, discretisation=disc,
                   points=points, unscaled=unscaled, scheme=scheme, headroom=hr,
-                  model_set=None if model_set is None else str(model_set))
+                  model_set=None if model_set is None else str(model_set_path(rb, str(model_set))))
     return build(sc, robot=rb, path=pa)
 
 
@@ -193,6 +214,10 @@ class Result:
         from .execution.on_plants import execute_result
         if self.run.check is None:
             raise TotpError("execute: the run has no check at a controller rate (solve with check=True)")
+        known = {f.name for f in dataclasses.fields(ExecutionSettings)}
+        unknown = sorted(set(settings) - known)
+        if unknown:
+            raise TotpError(f"execute: unknown setting {unknown[0]!r} (known: {', '.join(sorted(known))})")
         exset = execute_result(self.run, plant_set(self.problem.robot, plants), ExecutionSettings(**settings), plants)
         if exset is None or exset.failed:
             raise TotpError(f"execute: {self.row.get('exec_reason') or 'the execution failed'}")
@@ -200,14 +225,32 @@ class Result:
 
     def save(self, folder, overwrite=False, export_format="csv", export_rate=None, execution=None):
         """Write the run's files into `folder` (reports/run_files.py: summary, trajectory.csv, the
-        controller-rate file in `export_format` csv|json|ros-yaml at `export_rate` Hz (default: the
-        check's rate)); a folder that holds a run already is refused unless overwrite. Returns the
-        files written."""
+        checked trajectory_<rate>hz.csv, and an export in `export_format` csv|json|ros-yaml at
+        `export_rate` Hz (default: the check's rate; without a check, 1 kHz)); a folder that holds
+        a run already is refused unless overwrite. Returns the files written."""
         from .reports.run_files import check_run_folder, write_run
         folder = Path(folder)
         check_run_folder(folder, overwrite)
         return write_run(folder, self.run, scenario=self.scenario, execution=execution, export_format=export_format,
                          export_rate=export_rate)
+
+
+def check_run_options(certify=None, check=True, rate=1000.0, max_rounds=10):
+    """The options of a checked run (solve, compare, the CLI's run and compare): certify a positive
+    percentage (and the check on), rate a controller rate, max_rounds at least 1; else a TotpError
+    naming the option."""
+    import math
+    import numbers
+    from .evaluation.check_setup import rate_problem
+    if certify is not None and not (isinstance(certify, numbers.Real) and math.isfinite(certify) and certify > 0):
+        raise TotpError(f"certify {certify!r}: the tolerance must be a positive percentage")
+    if certify is not None and not check:
+        raise TotpError("certify needs the check: drop check=False (--no-check)")
+    bad = rate_problem(rate, "rate")
+    if bad:
+        raise TotpError(bad)
+    if not (isinstance(max_rounds, numbers.Integral) and not isinstance(max_rounds, bool) and max_rounds >= 1):
+        raise TotpError(f"max_rounds {max_rounds!r}: must be a whole number of solves, at least 1")
 
 
 def solve(robot="gsk_rb03a1", path=None, solver="reachability", *, scheme="collocation", certify=None,
@@ -218,62 +261,69 @@ def solve(robot="gsk_rb03a1", path=None, solver="reachability", *, scheme="collo
     `run`; the same names: `scheme`, `certify` TOL [%], `rate` [Hz] of the check, `max_rounds`,
     `points`, `selective`, `headroom`, `model_set`). `settings` are the solver's (totp-bench
     settings SOLVER: levels, seed, prior, episodes, ...)."""
-    import math
     from .evaluation.run import run
     from .solvers.settings import make_solver
-    if certify is not None and not (isinstance(certify, (int, float)) and math.isfinite(certify) and certify > 0):
-        raise TotpError(f"certify {certify!r}: the tolerance must be a positive percentage")
-    if certify is not None and not check:
-        raise TotpError("certify needs the check: drop check=False")
-    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and 1.0 <= rate <= 1e6):
-        raise TotpError(f"rate {rate!r}: must be a controller rate in [1, 1e6] Hz")
-    if not (isinstance(max_rounds, int) and max_rounds >= 1):
-        raise TotpError(f"max_rounds {max_rounds!r}: must be at least 1")
+    check_run_options(certify, check, rate, max_rounds)
     sv = make_solver(solver, settings)
     rb = robot_of(robot)
-    pr = problem(rb, path, torque=torque, friction=friction, points=points, selective=selective, unscaled=unscaled,
+    pr = discrete_problem(rb, path, torque=torque, friction=friction, points=points, selective=selective, unscaled=unscaled,
                  scheme=scheme, headroom=headroom, model_set=model_set)
     _check_grid_size(sv, pr)
-    result = run(pr, sv, check=check, rate=float(rate), certify=certify, max_rounds=max_rounds, keep_samples=True,
+    result = run(pr, sv, check=check, rate=float(rate), certify=certify, max_rounds=int(max_rounds), keep_samples=True,
                  progress=progress, loading=loading)
-    scenario = {"robot": rb.name, "robot_folder": str(rb.folder), "path": path_source(pr.path, path),
+    scenario = {"robot": rb.name, "robot_folder": str(rb.folder), "path": path_source(pr.path, path, rb),
                 "torque": torque, "friction": friction, "discretisation": pr.disc.kind,
                 "points": points, "unscaled": unscaled, "scheme": scheme, "headroom": [float(x) for x in pr.headroom],
                 "model_set": None if model_set is None else str(model_set)}
     return Result(result, scenario)
 
 
-def compare(robot="gsk_rb03a1", path=None, solvers="all", *, schemes=("collocation",), certify=None, rate=1000.0,
+def _listed(value) -> list:
+    """A CLI-style list: 'a,b', 'a', or a list of names."""
+    if isinstance(value, str):
+        return [v.strip() for v in value.split(",") if v.strip()]
+    return list(value)
+
+
+def compare(robot="gsk_rb03a1", path=None, solvers="all", *, scheme="collocation", certify=None, rate=1000.0,
             max_rounds=10, torque="speed-dependent", friction="full", points=None, selective=False,
-            headroom=None, model_set=None, settings=None, skip_unavailable=True) -> pd.DataFrame:
-    """Every solver (and scheme) on one problem, in this process: the problem is built once per
-    scheme and every solver gets the same one; a solver that fails is a failed row with its reason.
-    Returns the summary rows (the columns of results.csv) as a DataFrame, one per solver and
-    scheme. `settings`: {solver: {key: value}}. For sweeps over modes, N and seeds, in parallel,
-    resumable: the CLI's `totp-bench compare` (experiments/)."""
+            headroom=None, model_set=None, settings=None) -> pd.DataFrame:
+    """Every solver on one robot and path, in this process (the CLI's `compare`, without its
+    sweep machinery): `scheme`, `torque` and `friction` a value or a list ('a,b' as on the CLI);
+    the problem is built once per combination and every solver gets the same one; a solver that
+    cannot take it, or whose backend is missing, is a failed row with its reason, and the others
+    go on. Returns the summary rows (the columns of results.csv) as a DataFrame, one per solver
+    and combination. `settings`: {solver: {key: value}}. For sweeps over N, grids and seeds, in
+    parallel, resumable, with report and figures: `totp-bench compare` (experiments/)."""
+    import itertools
     from .evaluation.run import run
     from .solvers import REGISTRY, UNAVAILABLE
     from .solvers.settings import make_solver
-    names = sorted(REGISTRY) if solvers == "all" else ([solvers] if isinstance(solvers, str) else list(solvers))
+    check_run_options(certify, True, rate, max_rounds)
+    every = solvers == "all"
+    names = sorted(REGISTRY) if every else _listed(solvers)
     if not names:
         raise TotpError("compare: name at least one solver (or 'all')")
     unknown = [n for n in (settings or {}) if n not in names]
     if unknown:
         raise TotpError(f"compare: settings for {unknown[0]!r}, which is not among the solvers compared")
-    schemes = [schemes] if isinstance(schemes, str) else list(schemes)
-    made = {n: make_solver(n, (settings or {}).get(n)) for n in names if not (skip_unavailable and n in UNAVAILABLE)}
+    made = {n: make_solver(n, (settings or {}).get(n)) for n in names if n not in UNAVAILABLE}
     rb = robot_of(robot)
     rows = []
-    for sc in schemes:
-        pr = problem(rb, path, torque=torque, friction=friction, points=points, selective=selective, scheme=sc,
-                     headroom=headroom, model_set=model_set)
-        for name, sv in made.items():
+    for sc, tq, fr in itertools.product(_listed(scheme), _listed(torque), _listed(friction)):
+        pr = discrete_problem(rb, path, torque=tq, friction=fr, points=points, selective=selective, scheme=sc,
+                              headroom=headroom, model_set=model_set)
+        for name in names:
+            base = {"solver": name, "robot": rb.name, "path": pr.path.name, "scheme": sc, "torque": tq,
+                    "friction": fr, "status": "failed"}
+            if name in UNAVAILABLE:     # named, or one of 'all': the row says why it did not run
+                rows.append({**base, "reason": f"unavailable: {UNAVAILABLE[name]}"})
+                continue
             try:
-                _check_grid_size(sv, pr)
-                rows.append(run(pr, sv, rate=float(rate), certify=certify, max_rounds=max_rounds).row)
+                _check_grid_size(made[name], pr)
+                rows.append(run(pr, made[name], rate=float(rate), certify=certify, max_rounds=int(max_rounds)).row)
             except TotpError as exc:   # a solver that cannot take this problem: a failed row, the others go on
-                rows.append({"solver": name, "robot": rb.name, "path": pr.path.name, "scheme": sc, "status": "failed",
-                             "reason": str(exc)})
+                rows.append({**base, "reason": str(exc)})
     from .evaluation.run import SUMMARY_COLUMNS
     return typed(pd.DataFrame(rows).reindex(columns=SUMMARY_COLUMNS))
 

@@ -202,7 +202,9 @@ def cmd_run(args):
             progress.close()
     from .execution.on_plants import execute_result
     exset = execute_result(res.run, plants, exec_settings, request[1]) if request is not None else None
-    res.save(out, overwrite=True, export_format=args.format, export_rate=args.export_rate, execution=exset)
+    # without a check, a json or yaml export is sampled at --rate (the rate a check would have run at)
+    export_rate = rate if (args.export_rate is None and args.no_check and args.format != "csv") else args.export_rate
+    res.save(out, overwrite=True, export_format=args.format, export_rate=export_rate, execution=exset)
     from .reports.console import execution_lines, run_lines
     lines = run_lines(res.run, out, certify)   # its last line: where the files went
     if exset is not None:
@@ -282,9 +284,14 @@ def _executor(args):
     return make_executor(args.jobs, args.scheduler, args.timeout, worker_wait=args.worker_wait)
 
 
-def _figure_options(args) -> dict:
-    """--figure-format and --torque-solvers as write_sweep_files and redraw_figures take them."""
+def _figure_options(args, solvers=None) -> dict:
+    """--figure-format and --torque-solvers as write_sweep_files and redraw_figures take them;
+    `solvers` (those of the sweep, or of the results): a torque solver not among them is refused
+    before anything runs or is drawn."""
     chosen = _csv_list(args.torque_solvers) if args.torque_solvers else None
+    missing = [n for n in chosen or () if solvers is not None and n not in solvers]
+    if missing:
+        raise TotpError(f"--torque-solvers {missing[0]!r}: not among the solvers here ({', '.join(solvers)})")
     return {"figure_format": args.figure_format, "torque_solvers": chosen}
 
 
@@ -341,6 +348,7 @@ def cmd_compare(args):
     cli_checks.check_compare_size(grid)
     cli_checks.check_settings_files(names)
     jobs = grid.jobs()
+    _figure_options(args, names)
     out = Path(args.out) if args.out else default_results() / "compare"
     validate_jobs(jobs)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
@@ -362,6 +370,7 @@ def cmd_reproduce(args):
     cli_checks.check_reproduce_size(args.table, args.repeat, grids, args.points)
     jobs = paper.jobs_for(args.table, args.repeat, grids, args.points)
     cli_checks.check_settings_files(job.solver for job in jobs)
+    _figure_options(args, list(dict.fromkeys(job.solver for job in jobs)))
     out = Path(args.out) if args.out else default_results() / "reproduce"
     validate_jobs(jobs)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
@@ -395,7 +404,7 @@ def cmd_plot(args):
     store = ResultStore(d)    # read and checked whole: a file that is not a results file is one line
     if not len(store.frame):
         raise TotpError(f"{store.csv}: no finished run in it (a header only): nothing to plot")
-    for f in redraw_figures(store, **_figure_options(args)):
+    for f in redraw_figures(store, **_figure_options(args, list(dict.fromkeys(store.frame.solver)))):
         print(f)
     return 0
 

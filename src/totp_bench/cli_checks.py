@@ -9,14 +9,15 @@ import re
 
 from .errors import TotpError
 
-MIN_RATE, MAX_RATE = 1.0, 1e6   # Hz: --rate of the check (a controller rate; 1 MHz is a 1 us period)
 SCHEDULER = re.compile(r"(tcp|tls|ws|wss|ucx)://[^\s:/]+:\d{1,5}")   # Dask's network protocols (not inproc)
 MAX_JOBS = 256   # --jobs: local processes at once
 
 
 def check_rate(rate: float, option: str = "--rate"):
-    if not (math.isfinite(rate) and MIN_RATE <= rate <= MAX_RATE):
-        raise TotpError(f"{option} {rate:g}: must be a controller rate in [{MIN_RATE:g}, {MAX_RATE:g}] Hz")
+    from .evaluation.check_setup import rate_problem
+    bad = rate_problem(rate, option)
+    if bad:
+        raise TotpError(bad)
 
 
 def check_sweep_args(args):
@@ -105,14 +106,6 @@ def check_settings_files(names):
         path = settings_file(name)
         if path is not None:
             settings_table(path)
-
-
-def check_grid_size(solver, problem):
-    """`run`: a grid solver's N x (M + 1) within solvers.settings.MAX_GRID_CELLS (the memory it costs)."""
-    from .solvers.settings import grid_size_problem
-    bad = grid_size_problem(problem.N, getattr(solver.settings, "levels", None)) if solver.capabilities.grid else ""
-    if bad:
-        raise TotpError(bad)
 
 
 def check_compare_size(grid):

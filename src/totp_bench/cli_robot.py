@@ -3,9 +3,11 @@ gravity figures) and `pose` (the tool pose at a joint vector, or a joint vector 
 to place a path). Their parsers are added to cli.py's by add_commands; their errors are
 TotpErrors, which cli.main prints as one line (exit 2).
 
-pose's units are those a person reads and types: joint angles in degrees, positions in mm (a
-prismatic joint's q in m, as everywhere); the path-file lines it prints are in the path file's
-units (m, degrees)."""
+pose's units are those a person reads and types: joint values in degrees, tool positions in mm;
+the path-file lines it prints are in the path file's units (m, degrees). Every joint value goes
+through degrees, as q_seed_deg of a path file does (model/path_file.py): a prismatic joint's
+value is read and printed as its value in m times 180 / pi, a known limitation of both (no
+shipped robot has a prismatic joint)."""
 
 import numpy as np
 

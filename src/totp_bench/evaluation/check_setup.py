@@ -22,6 +22,18 @@ from ..problem.scenario import Scenario, load_scenario_path
 from .checker import EXECUTABLE_TOL_PCT
 
 DEFAULT_RATE = 1000.0
+MIN_RATE, MAX_RATE = 1.0, 1e6   # Hz: a controller rate (the check's, an export's; 1 MHz is a 1 us period)
+
+
+def rate_problem(rate, what: str = "--rate") -> str:
+    """What is wrong with a controller rate, as text naming `what`; "" if it is one."""
+    import math
+    import numbers
+    if isinstance(rate, bool) or not isinstance(rate, numbers.Real) or not (math.isfinite(rate) and
+                                                                           MIN_RATE <= rate <= MAX_RATE):
+        shown = f"{rate:g}" if isinstance(rate, numbers.Real) and not isinstance(rate, bool) else repr(rate)
+        return f"{what} {shown}: must be a controller rate in [{MIN_RATE:g}, {MAX_RATE:g}] Hz"
+    return ""
 RATE_RTOL = 1e-6    # a controller-rate file's t spacing against its header's rate_hz
 OPTION = {"robot": "--robot", "path": "--path", "torque": "--torque", "friction": "--friction", "scheme": "--scheme"}
 ALLOWED = {"torque": TORQUE_MODES, "friction": FRICTION_MODES, "scheme": SCHEMES}

@@ -80,11 +80,16 @@ def controller_name(rate: float) -> str:
     return f"trajectory_{rate:g}hz.csv".replace(".0hz", "hz")
 
 
+def controller_samples(samples) -> Trajectory:
+    """The checker's controller-rate samples as a Trajectory, in time order."""
+    o = np.argsort(samples.t, kind="stable")
+    return Trajectory(*(getattr(samples, f)[o] for f in Trajectory.__dataclass_fields__))
+
+
 def controller_table(samples) -> np.ndarray:
     """The rows of trajectory_<rate>hz.csv from the checker's controller-rate samples (in time
     order): the columns of trajectory.csv (trajectory_table)."""
-    o = np.argsort(samples.t, kind="stable")
-    return trajectory_table(Trajectory(*(getattr(samples, f)[o] for f in Trajectory.__dataclass_fields__)))
+    return trajectory_table(controller_samples(samples))
 
 
 # --- the header of trajectory.csv and trajectory_<rate>hz.csv --------------------------------------

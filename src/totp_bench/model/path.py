@@ -58,7 +58,7 @@ class JointPath(ABC):
 
 
 class SplinePath(JointPath):
-    def __init__(self, waypoints, s=None, name="joint-spline"):
+    def __init__(self, waypoints, s=None, name="joint-spline", source=""):
         W = np.asarray(waypoints, dtype=float)
         if W.ndim != 2 or W.shape[0] < 2:
             raise PathError("waypoints must be a list of at least two joint vectors")
@@ -71,7 +71,7 @@ class SplinePath(JointPath):
         s = np.asarray(s, dtype=float)
         if s[0] != 0 or s[-1] != 1 or np.any(np.diff(s) <= 0):
             raise PathError("waypoint s values must increase strictly from 0 to 1")
-        self.name = name
+        self.name, self.source = name, source     # source: the path file (recorded in run.json), if any
         self.n = W.shape[1]
         self._sp = CubicSpline(s, W, bc_type="natural" if W.shape[0] == 2 else "not-a-knot")  # 2 points: a line
         self.breakpoints = np.zeros(0)

@@ -41,14 +41,13 @@ def _rotation(robot, q_seed, rotation, quaternion=None, rpy_deg=None):
         return rpy_matrix(rpy_deg, "rpy_deg")
     if rotation is not None:
         return rotation
-    import pinocchio as pin
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, q_seed)
-    return data.oMf[robot.tool_frame_id].rotation.copy()
+    return robot.tool_pose(q_seed).rotation.copy()
 
 
 def _cartesian(robot, geometry_cls, q_seed, orientation, name, fixed_joint, **kw) -> CartesianPath:
+    from .path_file import _fixed_joint
     q0 = _seed(robot, q_seed)
+    fixed_joint = _fixed_joint({"ik_fixed_joint": fixed_joint}, f"path {name}", robot)   # a redundant arm's joint
     try:
         geom = geometry_cls(rotation=_rotation(robot, q0, *orientation), **kw)
     except PathError as exc:

@@ -69,7 +69,7 @@ def _cartesian(path_file: FsPath, table: dict, where: str, robot, name: str) -> 
     return CartesianPath(robot, geom, _seed(table, where, robot), name=name, source=str(path_file), fixed_joint=fixed)
 
 
-def _waypoints(table: dict, where: str, robot, name: str) -> SplinePath:
+def _waypoints(table: dict, where: str, robot, name: str, source="") -> SplinePath:
     check_keys(table, WAYPOINT_KEYS, where)
     if "waypoints_deg" not in table:
         raise PathError(f"{where}: missing field 'waypoints_deg'")
@@ -77,7 +77,7 @@ def _waypoints(table: dict, where: str, robot, name: str) -> SplinePath:
     if W.ndim != 2 or W.shape[1] != robot.nq:
         raise PathError(f"{where}: field 'waypoints_deg' needs rows of {robot.nq} joint angles")
     try:
-        path = SplinePath(W, name=name)
+        path = SplinePath(W, name=name, source=str(source))
     except PathError as exc:
         raise PathError(f"{where}: field 'waypoints_deg': {exc}") from None
     _check_joint_limits(path, robot, where)
@@ -129,5 +129,5 @@ def load_path(path_file, robot):
     if kind in ("stadium", "polyline", "circle"):
         return _cartesian(path_file, table, where, robot, name)
     if kind == "joint-waypoints":
-        return _waypoints(table, where, robot, name)
+        return _waypoints(table, where, robot, name, path_file)
     raise PathError(f"{where}: field 'type' must be one of {', '.join(PATH_TYPES)}, got {kind!r}")

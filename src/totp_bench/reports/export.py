@@ -27,7 +27,7 @@ SUFFIXES = {"csv": ".csv", "json": ".json", "ros-yaml": ".yaml"}
 
 def check_format(fmt: str) -> str:
     if fmt not in EXPORT_FORMATS:
-        raise TotpError(f"--format {fmt!r}: expected one of {', '.join(EXPORT_FORMATS)}")
+        raise TotpError(f"export format {fmt!r} (--format): expected one of {', '.join(EXPORT_FORMATS)}")
     return fmt
 
 

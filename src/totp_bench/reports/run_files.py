@@ -15,10 +15,11 @@ import pandas as pd
 
 from .. import __version__
 from ..errors import TotpError
+from ..evaluation.check_setup import DEFAULT_RATE, rate_problem
 from ..evaluation.checker import EXECUTABLE_TOL_PCT
 from ..evaluation.run import EXECUTION_COLUMNS, SUMMARY_COLUMNS
-from ..evaluation.trajectory import (UNITS, Trajectory, controller_name, controller_table, exact_columns, header_lines,
-                                     joint_types, trajectory, trajectory_columns, trajectory_table)
+from ..evaluation.trajectory import (UNITS, controller_name, controller_samples, controller_table, exact_columns,
+                                     header_lines, joint_types, trajectory, trajectory_columns, trajectory_table)
 from ..model.path_file import find_path_file
 from ..provenance import provenance
 from ..atomic import discard, together, write_frame, write_text
@@ -120,7 +121,8 @@ def check_run_folder(folder, overwrite=False):
     replaces another silently."""
     folder = Path(folder)
     if (folder / "run.json").exists() and not overwrite:
-        raise TotpError(f"{folder}: holds a run already (run.json); give another --out, or --overwrite to replace it")
+        raise TotpError(f"{folder}: holds a run already (run.json); write to another folder (--out), or replace it "
+                        "(--overwrite; overwrite=True)")
 
 
 def new_run_folder(base) -> Path:
@@ -155,8 +157,9 @@ def write_run(outdir, result, scenario: dict | None = None, execution=None, expo
     from .execution_files import discard_execution_files, write_execution_files
     outdir = Path(outdir)
     check_format(export_format)
-    if export_rate is not None and not (np.isfinite(export_rate) and 1.0 <= export_rate <= 1e6):
-        raise TotpError(f"--export-rate {export_rate!r}: must be a controller rate in [1, 1e6] Hz")
+    bad = rate_problem(export_rate, "export rate (--export-rate)") if export_rate is not None else ""
+    if bad:
+        raise TotpError(bad)
     with together(outdir):
         written = _write_run(outdir, result, scenario, export_format, export_rate)
         if execution is None:
@@ -168,15 +171,17 @@ def write_run(outdir, result, scenario: dict | None = None, execution=None, expo
 
 
 def _export(result, export_format, export_rate):
-    """(name, samples, rate) of the export asked for, or None (the check's own file is enough)."""
+    """(name, samples, rate) of the export asked for, or None (the check's own file is enough, or
+    there is no trajectory). Its rate: export_rate, else the check's, else (a run without a check
+    asked for json or yaml) DEFAULT_RATE."""
     check_rate = result.check.rate if result.check is not None else None
     rate = export_rate if export_rate is not None else check_rate
+    if rate is None and export_format != "csv":
+        rate = DEFAULT_RATE
     if not result.solution.ok or rate is None or (export_format == "csv" and rate == check_rate):
         return None
     if rate == check_rate:
-        ctrl = result.check.controller
-        o = np.argsort(ctrl.t, kind="stable")
-        samples = Trajectory(*(getattr(ctrl, f)[o] for f in Trajectory.__dataclass_fields__))
+        samples = controller_samples(result.check.controller)
     else:
         from ..evaluation.timed import TimedTrajectory
         sol = result.solution
