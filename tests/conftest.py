@@ -1,6 +1,8 @@
 """Shared fixtures: the reference robot and path, built problems (session-scoped: IK once)."""
 
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +35,33 @@ def edited_robot(tmp_path, source="gsk_rb03a1", toml=None, urdf=None, folder="ed
             assert new != old, f"the edit of {name} changed nothing"
             f.write_text(new)
     return dst
+
+
+# --- numba's disk cache, filled once before the workers start ---------------------------------
+# On a cold cache (a fresh clone) both xdist workers would compile the kernels the suite needs, often
+# the same kernel at the same moment, each for itself, between tests. Instead the controller runs
+# numba_probe's paths (every solver's timed code) in two processes at once, the solvers split in two
+# groups of about equal compile time, and the workers start with the cache full. A warm cache
+# (WARM_CACHE_FILES index files or more) skips it; a failed warm-up only means the workers compile.
+WARM_GROUPS = ("casadi,ni-like,nigm,reachability,scp,socp,toppra", "grid-dp,iavrl,iavrl-plus,iql,q-learning")
+WARM_CACHE_FILES = 80     # numba index files (*.nbi) of the package with every path compiled: 88
+
+
+def pytest_configure(config):
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return      # a worker, or a run without xdist (-n 0): nothing to share
+    import totp_bench
+    root = Path(totp_bench.__file__).parent
+    if len(list(root.rglob("*.nbi"))) >= WARM_CACHE_FILES:
+        return
+    probe = Path(__file__).with_name("numba_probe.py")
+    procs = [subprocess.Popen([sys.executable, str(probe), group], cwd=probe.parent, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL) for group in WARM_GROUPS]
+    for proc in procs:
+        try:
+            proc.wait(timeout=300)
+        except subprocess.TimeoutExpired:
+            proc.kill()
 
 
 @pytest.fixture(scope="session")

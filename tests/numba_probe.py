@@ -19,8 +19,11 @@ LEVELS = 60
 EPISODES = 300
 
 
-def run_paths() -> list:
-    """Run every path; returns their labels."""
+EXTRAS = "reachability"   # the solver whose group also runs certify, polish and the executions
+
+
+def run_paths(only=None) -> list:
+    """Run every path (only: those of these solvers; the extra paths with EXTRAS); their labels."""
     from totp_bench.evaluation.run import run
     from totp_bench.execution import ExecutionSettings, execute_solution
     from totp_bench.model import load_robot
@@ -34,12 +37,16 @@ def run_paths() -> list:
     for scheme in ("collocation", "interpolation"):
         problem = build(Scenario(discretisation="uniform", points=POINTS, scheme=scheme), robot=robot, path=path)
         for name in sorted(REGISTRY):
+            if only is not None and name not in only:
+                continue
             cls = solver_class(name)
             grid = cls.capabilities.grid
             kw = dict(levels=LEVELS, max_episodes=EPISODES) if grid and "max_episodes" in cls.Settings.__dataclass_fields__ \
                 else (dict(levels=LEVELS) if grid else {})
             run(problem, cls(cls.Settings(**kw)))
             done.append(f"{name}/{scheme}")
+        if only is not None and EXTRAS not in only:
+            continue
         res = run(problem, solver_class("reachability")(), certify=0.5, max_rounds=3)
         done.append(f"reachability/{scheme}/certify:{res.solution.status}")
         sol = res.solution
@@ -52,8 +59,9 @@ def run_paths() -> list:
 
 
 def main() -> None:
+    only = sys.argv[1].split(",") if len(sys.argv) > 1 else None   # a group of solvers (conftest's warm-up)
     with install_recorder("numba:compile") as rec:
-        paths = run_paths()
+        paths = run_paths(only)
     compiled = sorted({str(ev.data.get("dispatcher").py_func.__qualname__) if isinstance(ev.data, dict)
                        and ev.data.get("dispatcher") is not None else str(ev.data)
                        for _, ev in rec.buffer if ev.is_start})
