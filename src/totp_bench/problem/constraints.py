@@ -31,6 +31,7 @@ from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from ..errors import ProblemError
 from .models import ModelCoefficients, limit_tables
@@ -205,35 +206,67 @@ def _point_rows(problem, models, side):
     (one pair per distinct segment line of its curve), its acceleration pair (if limited), its
     speed row. With a model set, the torque rows of every further model follow, labelled
     '@model' (the acceleration and speed rows depend on the path only: once, with the lowest
-    limits of the set, problem.vmax and amax)."""
-    A, B, G, D, labels, speed = [], [], [], [], [], []
+    limits of the set, problem.vmax and amax). The columns are listed here (_model_rows) and
+    filled by one compiled pass per model (_fill_rows)."""
     qpp = problem.qpp if side == "ahead" else problem.qpp_left
+    specs, labels, speed = [], [], []
     for i, mc in enumerate(models):
+        specs.append(_model_rows(problem, mc, "" if i == 0 else f"@{mc.name}", i == 0, labels, speed))
+    R, N = len(labels), problem.N
+    rows = PointRows(*(np.empty((N, R)) for _ in range(4)))
+    col = 0
+    for mc, spec in zip(models, specs):
         cc, gg = (mc.c, mc.g) if side == "ahead" else (mc.c_left, mc.g_left)
-        _model_rows(problem, mc, cc, qpp, gg, "" if i == 0 else f"@{mc.name}", i == 0, (A, B, G, D, labels, speed))
-    rows = PointRows(np.stack(A, 1), np.stack(B, 1), np.stack(G, 1), np.stack(D, 1))
+        kind = np.array([r[0] for r in spec], np.int64)
+        joint = np.array([r[1] for r in spec], np.int64)
+        coef = np.array([r[2:] for r in spec], float).reshape(len(spec), 4)
+        _fill_rows(*rows, col, kind, joint, coef, _f64(mc.m), _f64(cc), _f64(mc.f), _f64(gg), _f64(problem.qp),
+                   _f64(qpp), _f64(problem.vmax))
+        col += len(spec)
     return rows, tuple(labels), np.array(speed, bool)
 
 
-def _model_rows(problem, mc, cc, qpp, gg, suffix, path_rows, out):
-    """Append the rows of one model (module docstring of _point_rows) to the lists `out`."""
-    A, B, G, D, labels, speed = out
-    N = problem.N
-    aq = np.abs(problem.qp)
+def _f64(a):
+    return np.ascontiguousarray(a, dtype=float)
+
+
+TORQUE, ACCEL, SPEED = range(3)   # the row kinds of _model_rows and _fill_rows
+
+
+def _lines(curve):
+    """curve.segment_lines() as floats, or (None, None) where not curve.is_concave(): the same
+    arithmetic in plain floats (a few points per curve: numpy's call overhead was most of the
+    rows' build time at N = 527)."""
+    w = [float(v) for v in curve.speed]
+    T = [float(v) for v in curve.torque]
+    b = [(T[i + 1] - T[i]) / (w[i + 1] - w[i]) for i in range(len(w) - 1)]
+    tol = 1e-12 * max(1.0, max(abs(v) for v in b))
+    if not all(b[i + 1] - b[i] <= tol for i in range(len(b) - 1)):
+        return None, None
+    return [T[i] - b[i] * w[i] for i in range(len(b))], b
+
+
+def _close(x, y):
+    """np.isclose(x, y) of two floats (rtol 1e-5, atol 1e-8)."""
+    return abs(x - y) <= 1e-8 + 1e-5 * abs(y)
+
+
+def _model_rows(problem, mc, suffix, path_rows, labels, speed):
+    """The columns of one model (module docstring of _point_rows) as (kind, joint, sign, scale,
+    a, b) (a, b: the torque-speed line; for ACCEL the scale 1 / qdd_max), their labels and speed
+    flags appended to `labels` and `speed`."""
+    out = []
     for j, curve in enumerate(mc.curves):
-        if not curve.is_concave():
+        a_lines, b_lines = _lines(curve)
+        if a_lines is None:
             raise ProblemError(f"joint {j + 1}: the {problem.torque} torque-speed curve is not concave, "
                                "so it cannot be written as linear rows")
-        a_lines, b_lines = curve.segment_lines()
         for i, (a, b) in enumerate(zip(a_lines, b_lines)):
-            if i > 0 and np.isclose(a, a_lines[i - 1]) and np.isclose(b, b_lines[i - 1]):
+            if i > 0 and _close(a, a_lines[i - 1]) and _close(b, b_lines[i - 1]):
                 continue
             sc = 1.0 / max(abs(a), 1e-12)
             for sign in (1.0, -1.0):
-                A.append(sign * mc.m[:, j] * sc)
-                B.append(sign * cc[:, j] * sc)
-                G.append((sign * mc.f[:, j] - b * aq[:, j]) * sc)
-                D.append((sign * gg[:, j] - a) * sc)
+                out.append((TORQUE, j, sign, sc, a, b))
                 labels.append(f"tau{j + 1}{'+' if sign > 0 else '-'}seg{i}{suffix}")
                 speed.append(False)
         if not path_rows:
@@ -241,11 +274,40 @@ def _model_rows(problem, mc, cc, qpp, gg, suffix, path_rows, out):
         if np.isfinite(problem.amax[j]):
             sc = 1.0 / problem.amax[j]
             for sign in (1.0, -1.0):
-                A.append(sign * problem.qp[:, j] * sc); B.append(sign * qpp[:, j] * sc)
-                G.append(np.zeros(N)); D.append(np.full(N, -1.0))
+                out.append((ACCEL, j, sign, sc, 0.0, 0.0))
                 labels.append(f"qdd{j + 1}{'+' if sign > 0 else '-'}")
                 speed.append(False)
-        A.append(np.zeros(N)); B.append(aq[:, j] ** 2 / problem.vmax[j] ** 2)
-        G.append(np.zeros(N)); D.append(np.full(N, -1.0))
+        out.append((SPEED, j, 1.0, 1.0, 0.0, 0.0))
         labels.append(f"qd{j + 1}")
         speed.append(True)
+    return out
+
+
+@njit(cache=True)
+def _fill_rows(A, B, G, D, col0, kind, joint, coef, m, cc, f, gg, qp, qpp, vmax):
+    """Columns col0.. of the (N, R) row arrays from the column list of _model_rows (coef: sign,
+    scale, a, b), the arithmetic of the rows as written in the module docstring of _point_rows:
+    torque  (s m, s c, s f - b |q'|, s g - a) * scale; acceleration (s q', s q'', 0, -1) * scale;
+    speed (0, q'^2 / qd_max^2, 0, -1)."""
+    N = A.shape[0]
+    for k in range(N):
+        for r in range(kind.size):
+            col = col0 + r
+            j = joint[r]
+            sg, sc = coef[r, 0], coef[r, 1]
+            if kind[r] == 0:
+                A[k, col] = sg * m[k, j] * sc
+                B[k, col] = sg * cc[k, j] * sc
+                G[k, col] = (sg * f[k, j] - coef[r, 3] * abs(qp[k, j])) * sc
+                D[k, col] = (sg * gg[k, j] - coef[r, 2]) * sc
+            elif kind[r] == 1:
+                A[k, col] = sg * qp[k, j] * sc
+                B[k, col] = sg * qpp[k, j] * sc
+                G[k, col] = 0.0
+                D[k, col] = -1.0
+            else:
+                aq = abs(qp[k, j])
+                A[k, col] = 0.0
+                B[k, col] = aq * aq / (vmax[j] * vmax[j])
+                G[k, col] = 0.0
+                D[k, col] = -1.0

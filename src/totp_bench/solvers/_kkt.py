@@ -42,6 +42,7 @@ TAU = 0.995        # fraction to the boundary
 MU0 = 1e-4         # first barrier parameter (T is scaled to O(1) per step, the rows are O(1))
 MU_MIN = 1e-13
 MAX_ITER = 300
+ROUND_OFF = 64.0   # the KKT error's floor: this many eps times the magnitude of the terms (_kkt_error)
 NO_TRACE = np.zeros((0, 5))   # interior_point's trace argument when no trace is wanted
 
 
@@ -121,22 +122,52 @@ def _ldl_solve(p, l, b):
 
 
 @njit(cache=True)
-def _kkt_error(grad, seg, c, g0, g1, s, ds, lam, dlam, a_p, a_d, mu):
+def _kkt_error(grad, seg, c, g0, g1, s, ds, lam, dlam, a_p, a_d, mu, pscale, tol):
     """max(|dual residual| on the interior variables, |c + s|, |s lambda - mu|) at the slacks
-    s + a_p ds and multipliers lam + a_d dlam (c, g0, g1 already at the primal point)."""
+    s + a_p ds and multipliers lam + a_d dlam (c, g0, g1 already at the primal point). The dual
+    residual of point k and the primal residual of row m are measured against their round-off
+    floor (ROUND_OFF eps times the sum of the magnitudes of the terms: the dual residual's terms
+    grow as N^2 where rows of both segments of k are active, and cancel), where that floor is
+    above tol: without it the interior point stalled at the floor above tol from N = 50,000 on
+    (pscale: the primal factor of each row, _primal_scale)."""
     N = grad.size
     rd = grad.copy()
+    ab = np.abs(grad)
     rp = 0.0
     rc = 0.0
     for m in range(seg.size):
         k = seg[m]
         lm = lam[m] + a_d * dlam[m]
         sm = s[m] + a_p * ds[m]
-        rd[k] += lm * g0[m]
-        rd[k + 1] += lm * g1[m]
-        rp = max(rp, abs(c[m] + sm))
+        t0 = lm * g0[m]
+        t1 = lm * g1[m]
+        rd[k] += t0
+        rd[k + 1] += t1
+        ab[k] += abs(t0)
+        ab[k + 1] += abs(t1)
+        rp = max(rp, abs(c[m] + sm) / pscale[m])
         rc = max(rc, abs(sm * lm - mu))
-    return max(np.max(np.abs(rd[1:N - 1])), rp, rc)
+    fl = ROUND_OFF * 2.220446049250313e-16 / tol
+    dmax = 0.0
+    for k in range(1, N - 1):
+        dmax = max(dmax, abs(rd[k]) / max(1.0, fl * ab[k]))
+    return max(dmax, rp, rc)
+
+
+@njit(cache=True)
+def _primal_scale(y, dl, rows, tol):
+    """Per row: max(1, ROUND_OFF eps (sum of the magnitudes of its terms at y) / tol), the factor
+    _kkt_error divides the row's primal residual by."""
+    seg, A, B0, G0, B1, G1, D = rows.seg, rows.alpha, rows.beta0, rows.gamma0, rows.beta1, rows.gamma1, rows.delta
+    out = np.empty(seg.size)
+    fl = ROUND_OFF * 2.220446049250313e-16 / tol
+    for m in range(seg.size):
+        k = seg[m]
+        a0, a1 = y[k], y[k + 1]
+        mag = (abs(A[m]) * 0.5 / dl[k] * (a0 * a0 + a1 * a1) + abs(B0[m]) * a0 * a0 + abs(G0[m]) * a0
+               + abs(B1[m]) * a1 * a1 + abs(G1[m]) * a1 + abs(D[m]))
+        out[m] = max(1.0, fl * mag)
+    return out
 
 
 @njit(cache=True)
@@ -171,13 +202,14 @@ def interior_point(y0, dl, rows, w, tol, trace):
     nu = 10.0
     ds = np.empty(M)
     dlam = np.empty(M)
-    err = _kkt_error(grad, seg, c, g0, g1, s, zero, lam, zero, 0.0, 0.0, mu)
+    pscale = _primal_scale(y, dl, rows, tol)
+    err = _kkt_error(grad, seg, c, g0, g1, s, zero, lam, zero, 0.0, 0.0, mu, pscale, tol)
     for it in range(MAX_ITER):
         if err <= max(10.0 * mu, tol):
             if mu <= MU_MIN and err <= tol:
                 return y, lam, it, True
             mu = MU_MIN     # one jump: measured faster than 0.2 mu or mu^1.5 steps (bench_exact.py cases)
-            err = _kkt_error(grad, seg, c, g0, g1, s, zero, lam, zero, 0.0, 0.0, mu)
+            err = _kkt_error(grad, seg, c, g0, g1, s, zero, lam, zero, 0.0, 0.0, mu, pscale, tol)
             continue
         # the tridiagonal Newton matrix (H + J' Sigma J) on y_1..y_{N-2}
         d = _constraint_curvature(lam, dl, rows, N)
@@ -232,7 +264,7 @@ def interior_point(y0, dl, rows, w, tol, trace):
             yt = y + a_p * dy
             _rows_eval(yt, dl, rows, ct, g0t, g1t)
             ft, gradt, ht = _objective(yt, dl, w)
-            err_t = _kkt_error(gradt, seg, ct, g0t, g1t, s, ds, lam, dlam, a_p, a_d, mu)
+            err_t = _kkt_error(gradt, seg, ct, g0t, g1t, s, ds, lam, dlam, a_p, a_d, mu, pscale, tol)
             if err_t <= (1.0 - 1e-4 * a_p) * err:
                 lowered = True
                 break
@@ -253,7 +285,7 @@ def interior_point(y0, dl, rows, w, tol, trace):
                 yt = y + ap * dy
                 _rows_eval(yt, dl, rows, ct, g0t, g1t)
                 ft, gradt, ht = _objective(yt, dl, w)
-            err_t = _kkt_error(gradt, seg, ct, g0t, g1t, s, ds, lam, dlam, ap, ad, mu)
+            err_t = _kkt_error(gradt, seg, ct, g0t, g1t, s, ds, lam, dlam, ap, ad, mu, pscale, tol)
         if it < trace.shape[0]:
             trace[it, 0], trace[it, 1], trace[it, 2], trace[it, 3], trace[it, 4] = mu, err, ap, ad, lowered
         y = yt
