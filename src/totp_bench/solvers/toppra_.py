@@ -82,17 +82,46 @@ class GridPath(AbstractGeometricPath):
         return float(self._s[-1] - self._s[0])
 
 
+class _Identity(np.ndarray):
+    """The F = I of RowConstraint, whose transpose is the scalar 1 (issue 23 item 3).
+
+    toppra's seidel wrapper (seidelWrapper.__init__, cy_seidel_solverwrapper.pyx) forms the stage
+    rows of an `identical` constraint as a.dot(F.T), b.dot(F.T), c.dot(F.T) - g: with F = np.eye(R)
+    three (N, R) x (R, R) products, which numpy hands to OpenBLAS's dgemm. Past N R^2 of about
+    5.2e5 (measured: one thread at 518,400, several at 547,200; N near 950 for the 24 rows of the
+    reference case, near 230 for the 48 of the interpolation scheme) OpenBLAS runs them on several
+    threads. On a loaded machine each such call waits milliseconds for its worker thread, and the
+    worker then spin-waits for about 0.1 s (OpenBLAS's thread timeout), competing for the cores
+    with toppra's Python stage loop that follows, which ran about 2x slower on the shared 2-core
+    machine: a step of 2.4x in computation time from N = 527 to 1,000, amortised at larger N
+    (benchmarks/bench_toppra_scaling.py). With F.T = 1 the products are a * 1.0: elementwise,
+    single-threaded, the same numbers as the products with I for finite rows (RowConstraint passes
+    the rows C-ordered with -0.0 made 0.0, as those products were). Any other use of F sees the
+    identity matrix itself; toppra's other solver wrappers (F.dot, F @ v, F.shape) get a plain
+    np.eye from RowConstraint anyway."""
+
+    @property
+    def T(self):
+        return 1.0
+
+
+def _identity(R):
+    return np.eye(R).view(_Identity)
+
+
 class RowConstraint(LinearConstraint):
     """Rows a u + b x + c <= 0 per gridpoint (toppra's form with F = I, g = 0, identical at every
     point) and an optional bound on x per gridpoint. interpolate=True: toppra's own interpolation
     discretisation of these rows (canlinear_colloc_to_interpolate: the rows of gridpoint i+1 are
-    added to stage i in (u_i, x_i))."""
+    added to stage i in (u_i, x_i)). seidel=True (toppra's seidel wrapper): F is an _Identity, so
+    that toppra copies the rows instead of multiplying them by I through a multithreaded dgemm."""
 
-    def __init__(self, a, b, c, xbound=None, interpolate=False):
+    def __init__(self, a, b, c, xbound=None, interpolate=False, seidel=True):
         super().__init__()
         self.set_discretization_type(DiscretizationType.Interpolation if interpolate
                                      else DiscretizationType.Collocation)
         self.a, self.b, self.c, self.xbound = a, b, c, xbound
+        self.seidel = seidel
         self.identical = True
         self.dof = a.shape[1]
         self._format_string = f"    Canonical rows: {a.shape[1]}\n"
@@ -103,7 +132,13 @@ class RowConstraint(LinearConstraint):
         if self.discretization_type == DiscretizationType.Interpolation:
             a, b, c, F, g, _, _ = canlinear_colloc_to_interpolate(a, b, c, F, g, None, None, gridpoints,
                                                                   identical=True)
-        return a, b, c, F, g, None, self.xbound
+        if not self.seidel:
+            return a, b, c, F, g, None, self.xbound
+        # C order: toppra copies the rows point by point, and the product with I it made before _Identity was C
+        # ordered (from the F-ordered rows, 3 N R strided reads: toppra's setup took about 1 s instead of 0.1-0.2 s
+        # at N = 50,000). + 0.0: -0.0 -> 0.0, as in that product; else the same bits
+        a, b, c = (np.add(v, 0.0, order="C") for v in (a, b, c))
+        return a, b, c, _identity(F.shape[0]), g, None, self.xbound
 
 
 def scheme_rows(problem, rows, behind, approximation, x_star=None):
@@ -174,7 +209,8 @@ def _controllable_failure(problem, K):
 def run_toppra(problem, a, b, c, xbound, interpolate, solver_wrapper):
     """One toppra solve on the rows: (sd or None, K, return code, build time, solve time)."""
     t0 = time.perf_counter()
-    constraints = [RowConstraint(a, b, c, xbound, interpolate), JointVelocityConstraint(problem.vmax)]
+    constraints = [RowConstraint(a, b, c, xbound, interpolate, seidel=solver_wrapper.lower() == "seidel"),
+                   JointVelocityConstraint(problem.vmax)]
     instance = toppra.algorithm.TOPPRA(constraints, GridPath(problem), gridpoints=problem.s,
                                        solver_wrapper=solver_wrapper)
     t1 = time.perf_counter()
