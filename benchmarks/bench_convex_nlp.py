@@ -3,7 +3,7 @@ scenario (constant torque, Coulomb friction) and the full one (speed-dependent t
 friction). Run with `python benchmarks/bench_convex_nlp.py [--out DIR]` (writes
 results/convex-nlp/convex-nlp.md and .csv, naming the commit).
 
-"cold" = the first solve of a problem in this process (socp: cvxpy canonicalisation of that
+"cold" = the first solve of a problem in this process (socp: assembling Clarabel's conic data of that
 problem; casadi: building the NLP graph of that shape; scp: its socp start compiles); "warm" =
 the median of repeated solves with the compiled problem cached. The libraries are warmed up on
 a small one-joint problem first, so their import and first-call costs are not counted.

@@ -14,6 +14,7 @@ from totp_bench.evaluation import check_profile
 from totp_bench.evaluation.metrics import execution_time
 from totp_bench.problem.scenario import Scenario, build
 from totp_bench.solvers import make_solver
+from totp_bench.solvers._convex import ConvexModel
 
 SOLVERS = ("socp", "scp", "casadi")
 SCENARIOS = ("convex", "full")
@@ -100,6 +101,48 @@ def test_socp_is_compiled_once_per_problem(scenario_problems, solved):
     again = make_solver("socp").solve(scenario_problems["full"])
     assert again.extras["compiled_from_cache"]
     np.testing.assert_array_equal(again.sd, solved["full", "socp"].sd)
+
+
+@pytest.mark.parametrize("scheme", ("collocation", "interpolation"))
+def test_conic_data_are_the_rows_the_cones_and_T(scenario_problems, solved, scheme):
+    """Clarabel's data (A, h, q) at a profile x = (b, c, e) = (sd^2, sd, 1 / (c_k + c_{k+1})): the
+    rows' slacks h - A x are minus the rows' left-hand sides, with t0 + t1 b for sqrt(b) where
+    gamma > 0, the cone slacks are (b + 1, b - 1, 2 c) and (e + y, e - y, 2), and q'x is T; the
+    tangent entries are refilled, not accumulated, by a second solve's coefficients."""
+    p = scenario_problems["full"]
+    p = p if scheme == "collocation" else p.variant(scheme=scheme)
+    rows = p.constraints.blocks
+    model = ConvexModel(rows)
+    sd = solved["full", "socp"].sd
+    b, N = sd**2, p.N
+    e = 1.0 / (sd[:-1] + sd[1:])
+    x = np.concatenate([b[1:-1], sd[1:-1], e])
+    rng = np.random.default_rng(3)
+    M = rows.shape[0]
+    for _ in range(2):
+        t0, t1 = rng.uniform(0.1, 2.0, M), rng.uniform(0.1, 2.0, M)
+        A, h = model.data(t0, t1)
+        slack = h - A @ x
+        approx = rows.gamma * ((t0 + t1 * b[rows.pt])[:, None] - sd[rows.pt][:, None])
+        lhs = rows.residuals(sd) + np.where(rows.approximated, approx, 0.0)
+        np.testing.assert_allclose(slack[model.row_slice], -lhs.ravel(), atol=1e-9)
+    cones = slack[model.row_slice.stop:]
+    np.testing.assert_allclose(cones[:3 * (N - 2)].reshape(-1, 3),
+                               np.column_stack([b[1:-1] + 1, b[1:-1] - 1, 2 * sd[1:-1]]), atol=1e-12)
+    y = sd[:-1] + sd[1:]
+    np.testing.assert_allclose(cones[3 * (N - 2):].reshape(-1, 3), np.column_stack([e + y, e - y, np.full(N - 1, 2.0)]),
+                               rtol=1e-12, atol=1e-12)
+    assert model.q @ x == pytest.approx(T(solved["full", "socp"]), rel=1e-12)
+
+
+def test_conic_data_grow_linearly_with_N(reference_problem):
+    """The cause of issue 23's N^1.9 memory is gone: rows and nonzeros of the conic data per point
+    are the same on the first 100 points and on all 527 (no product of parameters and rows)."""
+    sizes = []
+    for p in (reference_problem.head(100), reference_problem):
+        model = ConvexModel(p.constraints.blocks)
+        sizes.append((model.m / p.N, model.nnz / p.N))
+    assert sizes[1] == pytest.approx(sizes[0], rel=0.02), sizes
 
 
 def test_velocity_limit_bound_is_more_conservative_than_the_mvc_tangent(scenario_problems, solved):

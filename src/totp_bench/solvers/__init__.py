@@ -5,7 +5,7 @@ after the solver (`ni-like` -> ni_like.py; a trailing '_' where the name is its 
 casadi_.py, toppra_.py).
 
 As qpsolvers does with its backends, a module that cannot be imported (its backend - casadi,
-toppra, cvxpy - missing or broken) disables only its solver: UNAVAILABLE keeps the reason, which
+toppra, clarabel - missing or broken) disables only its solver: UNAVAILABLE keeps the reason, which
 `totp-bench solvers` prints and solver_class raises as SolverNotFound."""
 
 import importlib

@@ -198,7 +198,7 @@ class Casadi(Solver):
     def warm_start(self, problem) -> Solution | None:
         """The start: scp or socp with THEIR DEFAULT settings (the dataclass, not a user's settings
         file), so that casadi's result depends on casadi's settings alone; imported only here, so
-        casadi with warm_start = "none" runs without cvxpy."""
+        casadi with warm_start = "none" runs without clarabel."""
         if self.settings.warm_start == "none":
             return None
         return solver_class(self.settings.warm_start)().solve(problem)

@@ -10,8 +10,9 @@ iterate is feasible for the next subproblem: T never increases. Under the interp
 the near rows of segment k, x*_{k+1} for its far-end rows. It stops at a stationary point of
 the exact problem (a local optimum) when the relative improvement falls below `rel_tol`.
 
-Only the tangent coefficients change between iterations: they are the Parameters of the one
-compiled SOCP (the cache of _convex.convex_model), so no iteration pays canonicalisation again.
+Only the tangent coefficients change between iterations: they are the only entries of the one
+assembled conic problem (the cache of _convex.convex_model) that are refilled, so no iteration
+assembles the problem again.
 
 Numerics. The rows are scaled by their bounds (O(1)) and x* is floored at
 `tangent_floor * max sd_vel^2`, well above 0. Every iterate is recomputed from b and checked

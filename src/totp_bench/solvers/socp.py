@@ -1,5 +1,5 @@
 """Verscheure's SOCP (Verscheure et al. 2009, IEEE TAC 54(10); methods.md section 4) on the shared
-canonical rows, in cvxpy, solved by Clarabel.
+canonical rows, in Clarabel's conic form, solved by Clarabel.
 
 Variables b_k = x_k = sd_k^2 (N of them) and c_k <= sqrt(b_k) (Verscheure's c_k^2 <= b_k cones);
 a_k = u_k = (b_{k+1} - b_k) / (2 Delta_k) is the collocation equality (17) substituted, which keeps
@@ -15,7 +15,7 @@ replaced by an upper bound t0_k + t1_k b_k, a conservative inner approximation:
     (x <= mvc_k^2) it is at most mvc_k <= sd_vel_k, so it dominates the velocity bound;
   - "velocity-limit": sqrt(x) <= sd_vel_k (the lowest torque over the reachable speed range).
 At k = 0 the term is exact (b_0 = 0 is fixed, so t0 = t1 = 0), and so at k = N-1 (interpolation);
-there it is dropped for gamma < 0 as well (the cone tolerance lets c reach ~1e-4 at b = 0).
+there it is dropped for gamma < 0 as well (b = c = 0 at both ends are not variables: _convex.py).
 
 Interpolation scheme (problem.py): the rows of point k+1, with the coefficients of the piece behind
 it (constraints.point_rows("behind")), are imposed as well at the far end of segment k, in the same
@@ -25,12 +25,12 @@ collocation has the N-1 blocks seg = pt = k, interpolation adds the N-1 blocks s
 Convexity and the gamma > 0 approximation are those of the near rows, with the bound taken at the
 state of the block's point, so the program stays an SOCP (exact without gamma > 0 rows).
 
-Compilation: the row coefficients are constants of the compiled problem (sparse matrices acting on
-b and c, the selections by seg and pt folded in) and only the tangent coefficients (t0, t1, one
-pair per row block) are cvxpy Parameters. Making the row coefficients Parameters as well costs 7 s
-of DPP canonicalisation at N = 527 (measured; about 0.1 s as constants), so the compiled problem
-is cached per problem (a fingerprint of s, the scheme, the blocks, the rows and the speed limits):
-repeated solves and every SCP iteration (solvers/scp.py) only update (t0, t1).
+Assembly: the program is written directly as Clarabel's conic data (solvers/_convex.py lists
+the cones), sparse and O(N) in size, built once per problem and cached (a fingerprint of s, the
+scheme, the blocks, the rows and the speed limits): repeated solves and every SCP iteration
+(solvers/scp.py) only refill the entries of the tangent coefficients (t0, t1, one pair per row
+block). The assembly is counted in the computation time (build_time). It replaces a cvxpy model
+whose DPP compile, with (t0, t1) as Parameters, needed memory growing as N^1.9 (issue 23).
 
 The returned profile is recomputed from b (T from sqrt(max(b, 0))), and checked against the exact
 rows; a profile that violates them by more than `feas_tol` because of the solver tolerance is
@@ -59,7 +59,7 @@ class SOCPSettings(Settings):
 @register
 class SOCP(Solver):
     name = "socp"
-    summary = "Verscheure 2009: SOCP in b = sd^2 (cvxpy + Clarabel), tangent inner approximation of gamma > 0 rows"
+    summary = "Verscheure 2009: SOCP in b = sd^2 (Clarabel), tangent inner approximation of gamma > 0 rows"
     capabilities = Capabilities(viscous_friction=False, speed_dependent_torque=False)
     Settings = SOCPSettings
     setting_choices = {"approximation": APPROXIMATIONS}
