@@ -281,3 +281,124 @@ def test_a_resumed_sweep_keeps_every_call_and_whole_counts(tmp_path):
     failed = df[df.status == "failed"].reason.iloc[0]
     store.frame.loc[store.frame.status == "failed", "reason"] = long_reason
     assert long_reason in sweep_report(store.frame) and failed
+
+
+# --- the local pool: persistent workers, the problems handed over, the long jobs first (issue 23) ----------
+def _rows_by_run(store):
+    cols = ["status", "execution_time", "return"]
+    return store.frame.set_index(["solver", "torque"])[cols].astype(str).to_dict("index")
+
+
+def test_jobs_run_the_learners_first_then_the_longest():
+    """by_cost: the learners first (the longest, least predictable), then by estimated cost (solver
+    kind x N x M, x episodes for a learner); equal estimates keep their order."""
+    from totp_bench.experiments.jobs import by_cost, estimated_seconds
+    j = lambda solver, **kw: Job(solver, discretisation="uniform", tag="t", **kw)  # noqa: E731
+    jobs = [j("ni-like", points=40), j("nigm", points=40, levels=60), j("scp", points=40),
+            j("iavrl", points=40, levels=60), j("iql", points=40, levels=60), j("scp", points=2000),
+            j("nigm", points=40, levels=60, seed=1), j("iql", points=40, levels=60, overrides=(("max_episodes", 10),))]
+    order = [(x.solver, x.points, dict(x.overrides)) for x in by_cost(jobs)]
+    assert order == [("iql", 40, {}), ("iavrl", 40, {}), ("iql", 40, {"max_episodes": 10}), ("scp", 2000, {}),
+                     ("scp", 40, {}), ("ni-like", 40, {}), ("nigm", 40, {}), ("nigm", 40, {})]
+    assert [x.seed for x in by_cost(jobs) if x.solver == "nigm"] == [None, 1]      # as given
+    assert estimated_seconds(j("nigm", points=40, levels=600)) > estimated_seconds(j("nigm", points=40, levels=60))
+    assert estimated_seconds(j("scp", points=40, certify=0.5)) > estimated_seconds(j("scp", points=40))
+    assert estimated_seconds(Job("no-such-solver")) == 0.0     # fails at once when it runs
+
+
+def test_a_pool_hands_its_workers_the_problems_and_gives_the_rows_of_one_process(tmp_path):
+    """Two workers run every job of the sweep (a worker per slot, kept across its jobs); one from
+    the forkserver is handed each problem at its first job of it (never building it); the rows are
+    those of the same sweep in one process, to the bit. Forkserver only here: this test process
+    (an xdist worker) has other threads, where a fork may deadlock; the forked workers are tested in
+    a fresh one-thread process (POOL_SCRIPT below), as a CLI sweep forks them."""
+    fork = False
+    from totp_bench.experiments.jobs import problem_for
+    jobs = [Job(name, discretisation="uniform", points=40, levels=60, tag="t", torque=torque)
+            for name in ("ni-like", "nigm", "reachability", "toppra") for torque in ("constant", "speed-dependent")
+            if not (name == "toppra" and torque != "constant")]
+    for job in jobs:
+        problem_for(job)             # as validate_jobs does before a sweep
+    one = run_sweep(jobs, tmp_path / "one", InProcess(), quiet=True)
+    pool = LocalPool(2, fork=fork)
+    two = run_sweep(jobs, tmp_path / "two", pool, timeout=120, quiet=True)
+    assert len(two.frame) == len(jobs) and two.frame.status.isin(["optimal", "feasible"]).all()
+    assert _rows_by_run(two) == _rows_by_run(one)
+    t = pool.timings
+    assert len(t) == len(jobs) and len({x["worker"] for x in t}) == 2 and all(x["forked"] == fork for x in t)
+    handed = sorted(x["solver"] for x in t if x["handed_problem"])
+    assert (handed == []) if fork else (1 <= len(handed) <= 4)   # two problems, each to each worker at most once
+    assert all(x["job_seconds"] is not None and x["job_seconds"] <= x["wall_seconds"] for x in t)
+
+
+POOL_SCRIPT = r'''
+import json, os, sys
+from totp_bench.experiments import executors
+from totp_bench.experiments.jobs import Job, problem_for
+real = executors.run_job
+
+def run_job(job, check=True):          # forked workers inherit this: the job tagged "crash" kills its worker
+    if job.tag == "crash":
+        os._exit(3)
+    return real(job, check)
+
+if __name__ == "__main__":
+    executors.run_job = run_job
+    long = Job("iql", discretisation="uniform", points=40, levels=2000, tag="long",
+               overrides=(("max_episodes", 50_000_000), ("patience", 0)))
+    short = [Job("ni-like", discretisation="uniform", points=40, tag=t) for t in ("a", "crash", "b", "c")]
+    jobs = short if sys.argv[1] == "crash" else [short[0], long]
+    problem_for(short[0])
+    pool = executors.LocalPool(2)
+    assert executors.fork_safe()
+    for job, row, _ in pool.run(jobs, timeout=float(sys.argv[2])):
+        print(json.dumps({"tag": job.tag, "status": row["status"], "reason": row.get("reason", "")}), flush=True)
+    print(json.dumps({"timings": pool.timings}), flush=True)
+'''
+
+
+def _pool_script(tmp_path, *args):
+    import subprocess
+    import sys
+    script = tmp_path / "pool_script.py"
+    script.write_text(POOL_SCRIPT)
+    return subprocess.Popen([sys.executable, str(script), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def test_a_crash_costs_its_worker_and_the_sweep_goes_on(tmp_path):
+    """In a process with one thread (a CLI sweep) the workers are forked; a job that kills its worker
+    is a failed row ("crashed", exit code 3) and the jobs after it run on a new worker, from the
+    forkserver (a timeout costs its worker the same way: test_forced_failure_is_a_failed_row...)."""
+    proc = _pool_script(tmp_path, "crash", "60")
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    lines = [json.loads(ln) for ln in out.splitlines()]
+    rows = {x["tag"]: x for x in lines[:-1]}
+    timings = lines[-1]["timings"]
+    assert rows["crash"]["status"] == "failed" and "the run crashed (exit code 3)" in rows["crash"]["reason"]
+    assert all(rows[t]["status"] == "feasible" for t in "abc"), rows
+    assert timings[0]["forked"] and not all(x["forked"] for x in timings)   # forked; one started after the crash
+    assert [x["job_seconds"] is None for x in timings].count(True) == 1
+
+
+def test_the_forked_workers_of_a_killed_sweep_die_with_it(tmp_path):
+    """SIGKILL of a --jobs sweep (no finally runs): its forked workers end too, the one computing
+    (killed by the Reaper) and the idle one (its end of file): a forked worker closes its copies of
+    the parent's pipe ends, or neither would see the parent die."""
+    import signal
+    psutil = pytest.importorskip("psutil")
+    proc = _pool_script(tmp_path, "long", "600")
+    try:
+        first = json.loads(proc.stdout.readline())          # ni-like done; iql computing, the other worker idle
+        assert first["tag"] == "a" and first["status"] == "feasible", first
+        kids = psutil.Process(proc.pid).children(recursive=True)
+        assert len(kids) == 3                                # the Reaper and two forked workers
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+        _, alive = psutil.wait_procs(kids, timeout=15)
+        assert not alive, [" ".join(p.cmdline())[:80] for p in alive]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate()

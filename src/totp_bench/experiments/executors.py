@@ -1,8 +1,18 @@
 """Where jobs run: one seam, three places.
 
 - InProcess: here, one after the other (no timeout: nothing can stop a compiled loop in-process).
-- LocalPool(K): K jobs at a time on this machine, each in its own child process (forkserver:
-  safe from a threaded parent, cheap forks of a preloaded server), killed at its timeout.
+- LocalPool(K): K jobs at a time on this machine in K worker processes, each running one job at a
+  time, killed at its timeout. A worker lives for the sweep: it keeps the problems and the
+  compiled code it loaded across its jobs, as a sweep in one process does. The workers are forked
+  off the sweep's process when no other Python thread runs there (fork_safe: the CLI makes its
+  executor in its only thread, after building the sweep's problems), so they start in
+  milliseconds with its modules and problems; else (a threaded parent: a notebook, a test runner)
+  the forkserver starts them (safe from a threaded parent; its start imports the solvers, about
+  2 s, once per process) and the parent hands each worker the problems it built (pickled, at its
+  first job of that problem) instead of it building them again. A job that crashes or times out
+  costs its worker: it is killed, the job is a failed row, and a new worker (from the
+  forkserver) takes the next job. The jobs run the learners first, then the longest estimated
+  first (jobs.by_cost), so that no worker waits on a long job started last.
 - DaskPool(address): the same isolated call submitted to a Dask cluster (`--scheduler
   tcp://HOST:PORT`); each worker runs it in its own child process, so timeouts kill there too.
   A worker started by a nanny is a daemonic process, which multiprocessing forbids to have
@@ -22,6 +32,7 @@ import base64
 import multiprocessing as mp
 import os
 import pickle
+import queue
 import selectors
 import signal
 import logging
@@ -29,10 +40,11 @@ import subprocess
 import sys
 import threading
 import time
+import weakref
 from concurrent.futures import CancelledError, ThreadPoolExecutor, as_completed
 
 from ..errors import TotpError
-from .jobs import failed_row, run_job
+from .jobs import by_cost, failed_row, give_problem, has_problem, problem_for, problem_key, run_job
 
 START_WAIT = 600.0   # s a child may take to start (imports, numba cache) before the timeout counts
 
@@ -43,7 +55,7 @@ def _context():
     global _CTX
     if _CTX is None:
         _CTX = mp.get_context("forkserver")
-        _CTX.set_forkserver_preload(["totp_bench.experiments.jobs"])
+        _CTX.set_forkserver_preload(["totp_bench.experiments.preload"])   # the modules and numba's tables
     return _CTX
 
 
@@ -248,43 +260,281 @@ class InProcess:
 
     def __init__(self, check=True):
         self.check = check
+        self.timings = []
 
     def run(self, jobs, timeout=None):
+        """The jobs in the order given. `timings`: one dict a job (LocalPool.timings)."""
+        self.timings = []
         for job in jobs:
+            t0 = time.perf_counter()
             row, arrays = run_job(job, self.check)
+            took = time.perf_counter() - t0
+            self.timings.append({"key": job.key(), "solver": job.solver, "worker": os.getpid(), "job_seconds": took,
+                                 "wall_seconds": took, "worker_start_seconds": 0.0, "wait_seconds": 0.0})
             yield job, row, arrays
 
     def close(self):
         pass
 
 
+NEED, STARTED = "need", "started"   # a worker's words before a job's result: it lacks the job's problem; it starts
+
+
+def _worker(conn, check):
+    """A LocalPool worker: runs the jobs it is sent, one at a time, until None (or its parent is
+    gone). For each job (job, problem key): asks for the problem ("need") if it does not hold it,
+    says "started", then sends (row, arrays, seconds the job took here)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # a Ctrl-C stops the sweep, which kills its workers
+    try:
+        while True:
+            msg = conn.recv()
+            if msg is None:
+                return
+            job, key = msg
+            if key is not None and not has_problem(key):
+                conn.send(NEED)
+                blob = conn.recv_bytes()
+                if blob:
+                    try:
+                        give_problem(key, pickle.loads(blob))
+                    except Exception:  # noqa: BLE001 - then the job builds it
+                        pass
+            conn.send(STARTED)
+            t0 = time.perf_counter()
+            row, arrays = _run_reported(job, check)
+            took = time.perf_counter() - t0
+            try:
+                conn.send((row, arrays, took))
+            except (BrokenPipeError, EOFError, OSError):
+                raise
+            except Exception as exc:  # noqa: BLE001 - a result that does not pickle (nothing was sent)
+                why = f"the result could not be sent: {type(exc).__name__}: {exc}"
+                conn.send((failed_row(job, why, took), {}, took))
+    except (BrokenPipeError, EOFError, OSError):   # the parent is gone (killed): end quietly
+        pass
+    finally:
+        conn.close()
+
+
+_PARENT_ENDS = weakref.WeakSet()   # this process's ends of its local pools' pipes: a forked worker closes its copies
+
+
+def _forked_worker(conn, check):
+    """_worker in a process forked off the sweep's: first close its copies of the parent's pipe ends
+    (the Reapers' stdin, the parent's ends of every worker's pipe, its own too), or the Reaper and
+    the workers would not see the parent die (their end of file)."""
+    for end in list(_PARENT_ENDS):
+        try:
+            end.close()
+        except Exception:  # noqa: BLE001 - closed already
+            pass
+    _worker(conn, check)
+
+
+def fork_safe() -> bool:
+    """Whether this process may fork a worker off itself: fork exists here and no Python thread runs
+    but this one, so none can hold a lock (logging's, the import lock, a queue's) that the child would
+    find held forever, which is what the forkserver is for. (Native threads: numpy's and scipy's
+    OpenBLAS pools shut down around a fork, pthread_atfork.) A forked worker starts in milliseconds
+    with all the parent has loaded: the modules, numba's tables, the problems it built."""
+    return "fork" in mp.get_all_start_methods() and threading.active_count() == 1
+
+
+class _Worker:
+    """The parent's end of one LocalPool worker process, listed with the sweep's Reaper. fork: forked
+    off this process (fork_safe), else started by the forkserver."""
+
+    def __init__(self, check, reaper, fork=False):
+        t0 = time.perf_counter()
+        ctx = mp.get_context("fork") if fork else _context()
+        self.conn, child = ctx.Pipe()
+        _PARENT_ENDS.add(self.conn)
+        _PARENT_ENDS.add(reaper.proc.stdin)
+        self.proc = ctx.Process(target=_forked_worker if fork else _worker, args=(child, check), daemon=True)
+        self.proc.start()
+        child.close()
+        self.reaper, self.pid, self.forked = reaper, self.proc.pid, fork
+        reaper.add(self.pid)
+        self.start_seconds = time.perf_counter() - t0   # the start() call (the forkserver's start, the first time)
+
+    def run(self, job, timeout, problem_bytes):
+        """(row, arrays, seconds the job took in the worker); seconds None: the job timed out or
+        crashed, and the worker is killed (it is not to be used again). `problem_bytes(job)`: the
+        job's problem pickled, b"" if there is none (the worker then builds it). handed_problem:
+        whether this job's problem was handed over (the worker did not hold it)."""
+        t0 = time.perf_counter()
+        self.handed_problem = False
+        try:
+            try:
+                key = problem_key(job)
+            except Exception:  # noqa: BLE001 - a scenario that does not say: the worker builds it
+                key = None
+            self.conn.send((job, key))
+            msg = self.conn.recv() if self.conn.poll(START_WAIT) else None
+            if msg == NEED:
+                blob = problem_bytes(job)
+                self.conn.send_bytes(blob)
+                self.handed_problem = bool(blob)
+                msg = self.conn.recv() if self.conn.poll(START_WAIT) else None
+            if msg == STARTED:
+                t0 = time.perf_counter()
+                if self.conn.poll(timeout):
+                    return self.conn.recv()
+                row = failed_row(job, f"timed out after {timeout:g} s", time.perf_counter() - t0)
+                self.kill()
+                return row, {}, None
+        except (EOFError, OSError):   # the worker died (BrokenPipeError on a send)
+            pass
+        self.proc.join(5)
+        row = failed_row(job, f"the run crashed (exit code {self.proc.exitcode})", time.perf_counter() - t0)
+        self.kill()
+        return row, {}, None
+
+    def kill(self):
+        self.proc.kill()     # not if it has ended (and been waited for): its pid may be another's by now
+        self.proc.join(5)
+        self.conn.close()
+        self.reaper.remove(self.pid)
+
+    def close(self):
+        """End an idle worker: None on its pipe, then killed if it has not ended within 2 s."""
+        try:
+            self.conn.send(None)
+        except (OSError, ValueError):
+            pass
+        self.proc.join(2)
+        self.kill()
+
+
 class LocalPool:
     name = "local"
 
-    def __init__(self, workers: int, check=True):
-        self.workers, self.check = max(1, int(workers)), check
+    def __init__(self, workers: int, check=True, start=False, fork=None):
+        """start: start the workers now (start()). fork: how they start: True, forked off this
+        process; False, by the forkserver; None, forked when fork_safe() says so (a command line
+        sweep: the CLI makes its executor in its only thread), else by the forkserver."""
+        self.workers, self.check, self.fork = max(1, int(workers)), check, fork
+        self.timings = []
+        self._reaper = self._idle = None
+        self._slots = 0                # workers started or starting (the slots of _idle)
+        self._lock = threading.Lock()
+        if start:
+            self.start()
+
+    def start(self, count=None):
+        """Start the workers (K, or `count` if fewer) now. Forked (fork_safe): here, one after the
+        other, milliseconds each, holding what this process loaded and built (the problems of the
+        sweep's jobs, validated before). Else from the forkserver, each in a thread of its own, so
+        that their start (the forkserver's imports, about 2 s, once per process; then a fork)
+        overlaps what this process does meanwhile. Once; run() does it if not done. A worker that
+        replaces one lost to a timeout or a crash always comes from the forkserver (the sweep's
+        threads are running then)."""
+        with self._lock:
+            if self._idle is not None:
+                return
+            reaper, idle = self._reaper, self._idle = Reaper(), queue.SimpleQueue()
+            self._slots = n = min(self.workers, count or self.workers)
+        if self.fork if self.fork is not None else fork_safe():
+            for _ in range(n):
+                self._start_one(reaper, idle, True)
+            return
+        for _ in range(n):
+            threading.Thread(target=self._start_one, args=(reaper, idle, False), name="pool worker start",
+                             daemon=True).start()
+
+    def _start_one(self, reaper, idle, fork):
+        try:
+            worker = _Worker(self.check, reaper, fork)
+        except Exception:  # noqa: BLE001 - the job that takes this slot starts one itself (and says why)
+            worker = None
+        idle.put(worker)
 
     def run(self, jobs, timeout=None):
-        """Ended early (a Ctrl-C, an error writing a row, the consumer stopping): the jobs not
-        started are cancelled and the running children killed, so it ends at once."""
-        reaper = Reaper()
-        pool = ThreadPoolExecutor(self.workers)
+        """The jobs on the K workers (module docstring), the long ones first (jobs.by_cost), each
+        killed `timeout` s after it started in its worker. Ended early (a Ctrl-C, an error writing a
+        row, the consumer stopping): the jobs not started are cancelled and the workers killed, so it
+        ends at once. At its end the workers are closed. `timings`: one dict a finished job, in the
+        order they finished: job_seconds, its time in its worker from receiving it to its result
+        (None if it timed out or crashed); wall_seconds, the same seen from here (with the hand-over
+        of its problem); worker_start_seconds, the start of its worker if it was that worker's first
+        job and the worker was started for it (not by start()); wait_seconds, how long it waited for
+        a worker (one still starting); forked, whether its worker was forked off this process;
+        handed_problem, whether its problem was handed to the worker (which did not hold it)."""
+        self.timings = []
+        if not jobs:
+            return
+        self.start(len(jobs))
+        n = min(self.workers, len(jobs))
+        with self._lock:
+            reaper, idle = self._reaper, self._idle     # the workers (None: one that did not start) as they start
+            for _ in range(n - self._slots):            # start(count) gave fewer: these start when taken
+                idle.put(None)
+            self._slots = max(self._slots, n)
+        lock = threading.Lock()
+
+        def problem_bytes(job) -> bytes:
+            with lock:                 # PROBLEMS is not for threads
+                try:
+                    return pickle.dumps(problem_for(job), protocol=pickle.HIGHEST_PROTOCOL)
+                except Exception:  # noqa: BLE001 - a problem that does not build: the job says why
+                    return b""
+
+        def task(job):
+            t_wait = time.perf_counter()
+            worker = idle.get()
+            waited = time.perf_counter() - t_wait
+            try:
+                started = 0.0
+                if worker is None:
+                    worker = _Worker(self.check, reaper)
+                    started = worker.start_seconds
+                t0 = time.perf_counter()
+                row, arrays, took = worker.run(job, timeout, problem_bytes)
+                self.timings.append({"key": job.key(), "solver": job.solver, "worker": worker.pid,
+                                     "forked": worker.forked, "handed_problem": worker.handed_problem,
+                                     "job_seconds": took,
+                                     "wall_seconds": time.perf_counter() - t0, "worker_start_seconds": started,
+                                     "wait_seconds": waited})
+                if took is None:       # killed: the next job on this slot starts a new worker
+                    worker = None
+                return row, arrays
+            finally:
+                idle.put(worker)
+
+        pool = ThreadPoolExecutor(n)
+        whole = False
         try:
-            futs = {pool.submit(run_isolated, job, timeout, self.check, reaper): job for job in jobs}
+            futs = {pool.submit(task, job): job for job in by_cost(jobs)}
             try:
                 for fut in as_completed(futs):
                     row, arrays = fut.result()
                     yield futs[fut], row, arrays
+                whole = True
             finally:
                 for fut in futs:
                     fut.cancel()
-                reaper.kill_all()      # none left after a normal end
+                if not whole:
+                    reaper.kill_all()  # the running jobs' workers (and any starting now)
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
-            reaper.close()
+            self.close()
 
     def close(self):
-        pass
+        """End the workers: the idle ones closed, any still starting killed as it starts."""
+        with self._lock:
+            reaper, idle = self._reaper, self._idle
+            self._reaper = self._idle = None
+        if reaper is None:
+            return
+        while True:
+            try:
+                worker = idle.get_nowait()
+            except queue.Empty:
+                break
+            if worker is not None:
+                worker.close()
+        reaper.kill_all()              # a worker still starting (start()), or one a failed job left
+        reaper.close()
 
 
 def _quiet_distributed() -> dict:
@@ -343,7 +593,9 @@ class DaskPool:
             raise self._no_workers(len(jobs)) from None
         except CancelledError as exc:
             raise self._lost(len(jobs), exc) from None
-        futs = {self.client.submit(run_isolated, job, timeout, self.check, pure=False): job for job in jobs}
+        order = by_cost(jobs)          # the long jobs first: submitted first and at a higher priority
+        futs = {self.client.submit(run_isolated, job, timeout, self.check, pure=False, priority=len(order) - i): job
+                for i, job in enumerate(order)}
         pending, idle_since, given = set(futs), None, 0
         try:
             while pending:
@@ -384,10 +636,12 @@ class DaskPool:
 
 
 def make_executor(jobs: int = 1, scheduler: str | None = None, timeout=None, check=True, worker_wait=60.0):
+    """The executor of a sweep; a local pool starts its workers at once (LocalPool.start): made in a
+    process's only thread (the CLI's, once the jobs are validated), they are forked off it."""
     if scheduler:
         return DaskPool(scheduler, check, worker_wait)
     if jobs > 1 or timeout is not None:
-        return LocalPool(jobs, check)
+        return LocalPool(jobs, check, start=True)
     return InProcess(check)
 
 

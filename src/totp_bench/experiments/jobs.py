@@ -5,6 +5,7 @@ Dask worker): it builds (or reuses) the problem, solves, checks, and returns the
 the arrays the figures need. It never raises for a solver failure: that becomes a failed row."""
 
 import dataclasses
+import functools
 import hashlib
 import json
 import time
@@ -16,7 +17,7 @@ from ..caches import Cache
 from ..evaluation.run import run
 from ..problem.scenario import PAPER_POINTS, Scenario, build
 from ..provenance import versions
-from ..solvers import make_solver, solver_class
+from ..solvers import make_settings, make_solver, solver_class
 
 PROBLEMS = Cache("problems", "the DiscreteProblem of one scenario (its IK: 0.2 s at N = 527)",
                  "the process (a sweep's worker); never in a computation time: a problem is given to a solver", 16)
@@ -74,15 +75,98 @@ class Job:
         return d
 
 
-def problem_for(job: Job):
+_BASE = 7   # the fields of problem_key before torque, friction and scheme (a sibling's variant() makes the others)
+
+
+def problem_key(job: Job) -> tuple:
+    """The key of a job's problem in PROBLEMS: jobs with one key solve the same DiscreteProblem."""
     sc = job.scenario()
-    base_key = (sc.robot, sc.path, sc.discretisation, sc.points, sc.unscaled, tuple(sc.headroom), sc.model_set)
-    full_key = base_key + (sc.torque, sc.friction, sc.scheme)
+    return (sc.robot, sc.path, sc.discretisation, sc.points, sc.unscaled, tuple(sc.headroom), sc.model_set,
+            sc.torque, sc.friction, sc.scheme)
+
+
+def problem_for(job: Job):
+    """The job's problem: from PROBLEMS, else a variant of a sibling there (the same points, other
+    limits or scheme), else built (and kept in PROBLEMS)."""
+    sc = job.scenario()
+    full_key = problem_key(job)
+    base_key = full_key[:_BASE]
 
     def make():
-        sibling = next((PROBLEMS.peek(k) for k in PROBLEMS.keys() if k[:len(base_key)] == base_key), None)
+        sibling = next((PROBLEMS.peek(k) for k in PROBLEMS.keys() if k[:_BASE] == base_key), None)
         return sibling.variant(sc.torque, sc.friction, sc.scheme) if sibling is not None else build(sc)
     return PROBLEMS.get(full_key, make)[0]
+
+
+def has_problem(key: tuple) -> bool:
+    return key in PROBLEMS
+
+
+def give_problem(key: tuple, problem):
+    """Keep `problem` as the problem of the jobs of `key` (problem_key) in this process: a sweep's
+    worker is handed the problems its parent built (executors.LocalPool) instead of building them."""
+    PROBLEMS.get(key, lambda: problem)
+
+
+# --- the order of a parallel sweep: the long jobs first ------------------------------------------
+# Warm computation time [s] of each solver on the reference case (527 selective points, grid solvers
+# at M = 2000, default settings), from results/fresh/fresh.csv: an order of magnitude to schedule by
+# (longest first), not a prediction. A solver not listed counts as 1 s (a learner as 10 s).
+REFERENCE_SECONDS = {"iql": 32.0, "q-learning": 3.8, "iavrl": 3.4, "iavrl-plus": 1.7, "casadi": 1.3, "scp": 0.54,
+                     "socp": 0.24, "toppra": 0.09, "grid-dp": 0.06, "nigm": 0.006, "ni-like": 0.006,
+                     "reachability": 0.005}
+REFERENCE_LEVELS, REFERENCE_EPISODES = 2000, 500_000
+JOB_SECONDS = 0.1   # what every job costs besides its solve (the check at 1 kHz, the row)
+
+
+def is_learner(name: str) -> bool:
+    from ..solvers._learn import GridLearner
+    try:
+        return issubclass(solver_class(name), GridLearner)
+    except Exception:  # noqa: BLE001 - an unknown solver: its job fails at once
+        return False
+
+
+def estimated_seconds(job: Job, settings=None) -> float:
+    """A rough estimate of a job's run time, for scheduling only: the solver's REFERENCE_SECONDS
+    scaled by N / 527, for grid solvers by M / 2000 too and for learners by max_episodes / 500,000;
+    3x with certified refinement (several solves), 2x on a model set (robust), +0.5 s with an
+    execution. `settings`: the job's solver settings (else made from the job: its settings file and
+    overrides)."""
+    try:
+        cls = solver_class(job.solver)
+        st = settings if settings is not None else make_settings(job.solver, job.settings_overrides())
+    except Exception:  # noqa: BLE001 - unknown solver or bad settings: the job fails at once
+        return 0.0
+    learner = is_learner(job.solver)
+    base = REFERENCE_SECONDS.get(job.solver, 10.0 if learner else 1.0)
+    scale = (job.points if job.points is not None else PAPER_POINTS) / PAPER_POINTS
+    if cls.capabilities.grid:
+        scale *= float(getattr(st, "levels", REFERENCE_LEVELS)) / REFERENCE_LEVELS
+    if learner:
+        scale *= float(getattr(st, "max_episodes", REFERENCE_EPISODES)) / REFERENCE_EPISODES
+    if job.certify is not None:
+        scale *= 3.0
+    if job.model_set:
+        scale *= 2.0
+    return JOB_SECONDS + base * scale + (0.5 if job.execute else 0.0)
+
+
+def by_cost(jobs) -> list:
+    """The jobs in the order a parallel sweep runs them: the learners first (the longest runs and the
+    least predictable), then the longest estimated first (estimated_seconds); equal ones as given."""
+    memo = {}
+
+    def cost(job):
+        k = (job.solver, job.overrides, job.levels, job.seed)
+        if k not in memo:
+            try:
+                memo[k] = make_settings(job.solver, job.settings_overrides())
+            except Exception:  # noqa: BLE001 - fails when it runs
+                memo[k] = None
+        st = memo[k]
+        return (not is_learner(job.solver), -estimated_seconds(job, st) if st is not None else 0.0)
+    return sorted(jobs, key=cost)
 
 
 def failed_row(job: Job, reason: str, elapsed: float = float("nan")) -> dict:
@@ -100,8 +184,14 @@ def failed_row(job: Job, reason: str, elapsed: float = float("nan")) -> dict:
 def _meta(job: Job, settings: dict) -> dict:
     return {"key": job.key(), "tag": job.tag, "job": json.dumps(job.describe(), sort_keys=True, default=str),
             "settings": json.dumps(settings, sort_keys=True, default=str),
-            "versions": json.dumps(versions(), sort_keys=True),
+            "versions": _versions(),
             "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+
+@functools.cache
+def _versions() -> str:
+    """The versions column (provenance.versions, 10-15 ms a call): once per process."""
+    return json.dumps(versions(), sort_keys=True)
 
 
 def change_points(episode, ret):

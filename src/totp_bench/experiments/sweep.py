@@ -55,18 +55,22 @@ def run_sweep(jobs, outdir, executor, timeout=None, rerun=False, quiet=False, me
     """Run the jobs not yet done: a row in results.csv counts as done unless rerun; a failed row
     only with keep_failed (by default a rerun retries it). Interrupted (Ctrl-C, SIGINT): the
     executor stops its runs and a KeyboardInterrupt says how many rows results.csv keeps."""
-    store = ResultStore(outdir)
-    done = set() if rerun else (store.done if keep_failed else store.done_ok)
-    todo, seen = [], set()
-    for j in jobs:
-        k = j.key()
-        if k not in done and k not in seen:
-            todo.append(j)
-            seen.add(k)
-    prov = provenance()
-    call = store.begin_call({"provenance": prov, "commit": prov.get("commit", ""), "start_utc": utc_now(),
-                             "executor": executor.name, "timeout": timeout, "jobs": len(jobs),
-                             "skipped_done": len(jobs) - len(todo), **(meta or {})})
+    try:
+        store = ResultStore(outdir)
+        done = set() if rerun else (store.done if keep_failed else store.done_ok)
+        todo, seen = [], set()
+        for j in jobs:
+            k = j.key()
+            if k not in done and k not in seen:
+                todo.append(j)
+                seen.add(k)
+        prov = provenance()
+        call = store.begin_call({"provenance": prov, "commit": prov.get("commit", ""), "start_utc": utc_now(),
+                                 "executor": executor.name, "timeout": timeout, "jobs": len(jobs),
+                                 "skipped_done": len(jobs) - len(todo), **(meta or {})})
+    except BaseException:     # a results folder that cannot be read or written: the executor's workers end too
+        executor.close()
+        raise
     bar = tqdm(total=len(todo), disable=quiet or not todo, unit="run", dynamic_ncols=True)
     finished = 0
     results = executor.run(todo, timeout)
