@@ -473,8 +473,13 @@ class LocalPool:
         lock = threading.Lock()
 
         def problem_bytes(job) -> bytes:
+            """The job's problem pickled if this process holds it, else b"": a problem the parent
+            does not hold (never built, or dropped from PROBLEMS) is built by the worker, inside
+            the job's timeout and its isolation, not here without either."""
             with lock:                 # PROBLEMS is not for threads
                 try:
+                    if not has_problem(problem_key(job)):
+                        return b""
                     return pickle.dumps(problem_for(job), protocol=pickle.HIGHEST_PROTOCOL)
                 except Exception:  # noqa: BLE001 - a problem that does not build: the job says why
                     return b""
@@ -486,7 +491,10 @@ class LocalPool:
             try:
                 started = 0.0
                 if worker is None:
-                    worker = _Worker(self.check, reaper)
+                    try:
+                        worker = _Worker(self.check, reaper)
+                    except Exception as exc:  # noqa: BLE001 - this job's failed row; the sweep goes on
+                        return failed_row(job, f"its worker process did not start: {type(exc).__name__}: {exc}"), {}
                     started = worker.start_seconds
                 t0 = time.perf_counter()
                 row, arrays, took = worker.run(job, timeout, problem_bytes)
