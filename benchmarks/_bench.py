@@ -1,8 +1,11 @@
 """What the benchmark scripts share: the repository they live in, the commit of its code, and the one
 writer of their committed results (results/NAME/NAME.md and .csv, each naming the commit)."""
 
+import os
+import resource
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -58,3 +61,45 @@ def write_results(name: str, title: str, body: str, frame=None, script: str | No
     write_text(folder / f"{name}.md", text)
     print(text)
     return folder
+
+
+# --- memory and timing of a benchmark's child processes and calls -----------------------------------
+def rss_mb() -> float:
+    """This process's resident set now [MB] (/proc/self/statm)."""
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def peak_mb() -> float:
+    """This process's peak resident set since its start (or a reset of /proc/self/clear_refs) [MB]."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0     # kB on Linux
+
+
+def watch_memory(proc, max_mb: float, state: dict):
+    """Kill proc when its resident set passes max_mb (state["killed"] = the MB seen); run it in a
+    thread beside proc.communicate()."""
+    path = f"/proc/{proc.pid}/status"
+    while proc.poll() is None:
+        try:
+            with open(path) as fh:
+                kb = next(int(line.split()[1]) for line in fh if line.startswith("VmRSS:"))
+        except (OSError, StopIteration, ValueError):
+            return
+        if kb / 1024.0 > max_mb:
+            state["killed"] = kb / 1024.0
+            proc.kill()
+            return
+        time.sleep(0.1)
+
+
+def time_calls(module, name: str, spent: dict, label: str | None = None):
+    """Replace module.name by a wrapper adding its wall time to spent[label] (label: name)."""
+    real, label = getattr(module, name), label or name
+
+    def timed(*a, **k):
+        t0 = time.perf_counter()
+        try:
+            return real(*a, **k)
+        finally:
+            spent[label] = spent.get(label, 0.0) + time.perf_counter() - t0
+    setattr(module, name, timed)

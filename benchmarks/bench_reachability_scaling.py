@@ -33,7 +33,7 @@ from totp_bench.problem.scenario import Scenario, build
 from totp_bench.reports.markdown import markdown_table
 from totp_bench.solvers import make_solver
 from totp_bench.solvers._controllable import row_tables
-from _bench import write_results
+from _bench import time_calls, write_results
 
 POINTS = (100, 527, 2000, 10000, 50000, 100000)
 REPEAT = 5
@@ -74,23 +74,11 @@ PHASES = {reach: ("row_tables", "controllable_sets", "greedy_forward", "upper_pr
 _acc = {}
 
 
-def _wrap(mod, name):
-    f = getattr(mod, name)
-
-    def timed(*a, **k):
-        t = time.perf_counter()
-        try:
-            return f(*a, **k)
-        finally:
-            _acc[name] = _acc.get(name, 0.0) + time.perf_counter() - t
-    setattr(mod, name, timed)
-
-
 def install_timers():
     for mod, names in PHASES.items():
         for n in names:
-            _wrap(mod, n)
-    _wrap(constraints, "_point_rows")
+            time_calls(mod, n, _acc)
+    time_calls(constraints, "_point_rows", _acc)
     orig = constraints.ConstraintRows.stages
 
     def stages(self):

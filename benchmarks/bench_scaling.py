@@ -25,8 +25,6 @@ it from the repository root, on a quiet machine: the timings are one fresh proce
 import argparse
 import json
 import math
-import os
-import resource
 import subprocess
 import sys
 import threading
@@ -36,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from _bench import write_results
+from _bench import peak_mb, rss_mb, watch_memory, write_results
 
 SOLVERS = ("ni-like", "nigm", "grid-dp", "reachability", "toppra", "socp", "scp", "casadi")
 POINTS = (100, 527, 2000, 10000, 50000, 100000)
@@ -45,12 +43,6 @@ FIT_FROM = 2000
 
 
 # --- the child: one (solver, N) in this fresh process ------------------------------------------
-def rss_mb() -> float:
-    """This process's resident set now [MB] (/proc/self/statm)."""
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
 def child(solver: str, n: int) -> dict:
     import totp_bench  # noqa: F401  - the interpreter and the package: the baseline below the problem
     from totp_bench.evaluation.run import run
@@ -65,7 +57,7 @@ def child(solver: str, n: int) -> dict:
     grid = solver_class(solver).capabilities.grid
     sv = make_solver(solver, {"levels": LEVELS} if grid else None)
     res = run(problem, sv, check=False)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0      # kB on Linux
+    peak = peak_mb()
     from bench_reachability_scaling import time_minimal
     minimal = time_minimal(problem, 3)
     row = res.row
@@ -77,27 +69,11 @@ def child(solver: str, n: int) -> dict:
 
 
 # --- the parent -----------------------------------------------------------------------------------
-def watch(proc, max_mb: float, state: dict):
-    """Kill proc when its resident set passes max_mb (state["killed"] = the MB seen)."""
-    path = f"/proc/{proc.pid}/status"
-    while proc.poll() is None:
-        try:
-            with open(path) as fh:
-                kb = next(int(line.split()[1]) for line in fh if line.startswith("VmRSS:"))
-        except (OSError, StopIteration, ValueError):
-            return
-        if kb / 1024.0 > max_mb:
-            state["killed"] = kb / 1024.0
-            proc.kill()
-            return
-        time.sleep(0.1)
-
-
 def one(solver: str, n: int, timeout: float, max_mb: float) -> dict:
     proc = subprocess.Popen([sys.executable, __file__, "--child", solver, str(n)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     state = {}
-    watcher = threading.Thread(target=watch, args=(proc, max_mb, state), daemon=True)
+    watcher = threading.Thread(target=watch_memory, args=(proc, max_mb, state), daemon=True)
     watcher.start()
     t0 = time.perf_counter()
     try:

@@ -25,8 +25,6 @@ affected by the load."""
 
 import argparse
 import json
-import os
-import resource
 import subprocess
 import sys
 import threading
@@ -36,24 +34,13 @@ from pathlib import Path
 import pandas as pd
 
 from totp_bench.reports.markdown import markdown_table
-from _bench import write_results
+from _bench import peak_mb, rss_mb, watch_memory, write_results
 
 POINTS = (527, 2000, 10000, 50000)
 MEMORY_TARGET_MB = 300.0          # issue 23: at most 300 MB above the baseline at N = 10,000
 
 
 # --- the child: one (solver, N) in this fresh process ----------------------------------------------
-def rss_mb() -> float:
-    """This process's resident set now [MB]."""
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
-def peak_mb() -> float:
-    """This process's peak resident set since the start or the last reset_peak() [MB]."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0     # kB on Linux
-
-
 def reset_peak() -> bool:
     """Reset the peak resident set (ru_maxrss and VmHWM) to the current one: Linux >= 4.0."""
     try:
@@ -97,28 +84,12 @@ def child(solver: str, n: int, scheme: str, discretisation: str) -> dict:
 
 
 # --- the parent ---------------------------------------------------------------------------------------
-def watch(proc, max_mb: float, state: dict):
-    """Kill proc when its resident set passes max_mb (state["killed"] = the MB seen)."""
-    path = f"/proc/{proc.pid}/status"
-    while proc.poll() is None:
-        try:
-            with open(path) as fh:
-                kb = next(int(line.split()[1]) for line in fh if line.startswith("VmRSS:"))
-        except (OSError, StopIteration, ValueError):
-            return
-        if kb / 1024.0 > max_mb:
-            state["killed"] = kb / 1024.0
-            proc.kill()
-            return
-        time.sleep(0.1)
-
-
 def one(solver: str, n: int, scheme: str, discretisation: str, timeout: float, max_mb: float) -> dict:
     """The child's row, or a row saying why it stopped."""
     proc = subprocess.Popen([sys.executable, __file__, "--child", solver, str(n), scheme, discretisation],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     state = {}
-    threading.Thread(target=watch, args=(proc, max_mb, state), daemon=True).start()
+    threading.Thread(target=watch_memory, args=(proc, max_mb, state), daemon=True).start()
     stopped = {"solver": solver, "points": n, "scheme": scheme, "status": "stopped"}
     try:
         out, err = proc.communicate(timeout=timeout)

@@ -40,6 +40,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _bench import time_calls   # stdlib only: nothing heavy before the child measures its imports
+
 HERE = Path(__file__).resolve().parent
 FAST = "ni-like,nigm,reachability,toppra,socp,scp"
 CASES = {"fast": FAST, "all": "all"}
@@ -59,19 +61,9 @@ def child(jobs: int, solvers: str, out: str) -> dict:
     imported = time.perf_counter() - t_process
     spent, made = {}, []
 
-    def timed(module, name, label):
-        real = getattr(module, name)
-
-        def wrapper(*a, **k):
-            t0 = time.perf_counter()
-            try:
-                return real(*a, **k)
-            finally:
-                spent[label] = spent.get(label, 0.0) + time.perf_counter() - t0
-        setattr(module, name, wrapper)
-    timed(sweep, "run_sweep", "sweep")
-    timed(validate, "validate_jobs", "validate")
-    timed(sweep_files, "write_sweep_files", "figures")
+    time_calls(sweep, "run_sweep", spent, "sweep")
+    time_calls(validate, "validate_jobs", spent, "validate")
+    time_calls(sweep_files, "write_sweep_files", spent, "figures")
     real_make = executors.make_executor
 
     def make(*a, **k):
