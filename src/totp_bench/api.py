@@ -106,6 +106,14 @@ def discrete_problem(robot="gsk_rb03a1", path=None, *, torque="speed-dependent",
     return build(sc, robot=rb, path=pa)
 
 
+def _number(column: str, doc: str) -> property:
+    """A Result attribute: its summary row's `column` as a float (a blank cell: nan)."""
+    def get(self) -> float:
+        v = self.row.get(column, "")
+        return float(v) if v not in ("", None) else float("nan")
+    return property(get, doc=doc)
+
+
 @dataclasses.dataclass
 class Result:
     """One solve, checked (evaluation.run.RunResult), with its summary figures as attributes and
@@ -127,35 +135,12 @@ class Result:
     def ok(self) -> bool:
         return bool(self.run.solution.ok)
 
-    @property
-    def T(self) -> float:
-        """The execution time [s] (nan for a failed solve)."""
-        v = self.row["execution_time"]
-        return float(v) if v != "" else float("nan")
-
-    def _num(self, key):
-        v = self.row.get(key, "")
-        return float(v) if v not in ("", None) else float("nan")
-
-    @property
-    def computation_time(self) -> float:
-        return self._num("computation_time")
-
-    @property
-    def build_time(self) -> float:
-        return self._num("build_time")
-
-    @property
-    def solve_time(self) -> float:
-        return self._num("solve_time")
-
-    @property
-    def load_time(self) -> float:
-        return self._num("load_time")
-
-    @property
-    def max_violation_pct(self) -> float:
-        return self._num("max_violation_pct")
+    T = _number("execution_time", "The execution time [s] (nan for a failed solve).")
+    computation_time = _number("computation_time", "build_time + solve_time [s], the solver's own timers.")
+    build_time = _number("build_time", "The solver's set-up [s].")
+    solve_time = _number("solve_time", "The solve [s].")
+    load_time = _number("load_time", "The one-off warm-up that loaded compiled code [s], not in computation_time.")
+    max_violation_pct = _number("max_violation_pct", "The check's worst violation [% of the limit].")
 
     @property
     def executable(self) -> bool | None:
