@@ -1,5 +1,5 @@
-"""Command line: `totp-bench run`, `compare`, `reproduce`, `check`, `execute`, `plot`, `solvers`,
-`settings`, `robots`, `paths`, `check-robot`.
+"""Command line: `totp-bench run`, `compare`, `reproduce`, `benchmark`, `check`, `execute`, `plot`,
+`solvers`, `settings`, `robots`, `paths`, `check-robot`, `pose`.
 
 Every TotpError (bad robot file, unreachable path, unknown solver, bad setting) is printed as one
 clear line on stderr and the command exits with status 2, without a traceback."""
@@ -417,7 +417,11 @@ def add_figure_args(p):
 
 
 def add_sweep_args(p, default_repeat):
-    p.add_argument("--repeat", type=int, default=default_repeat, help="runs per combination (seeds 0..R-1)")
+    """The sweep options; default_repeat None: no --repeat (one run each)."""
+    if default_repeat is None:
+        p.set_defaults(repeat=1)
+    else:
+        p.add_argument("--repeat", type=int, default=default_repeat, help="runs per combination (seeds 0..R-1)")
     p.add_argument("--jobs", type=int, default=1, help="parallel runs on this machine (process pool)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
     p.add_argument("--timeout", type=float, default=None, help="per-run timeout [s]; a late run is a failed row")
@@ -430,6 +434,31 @@ def add_sweep_args(p, default_repeat):
                         "(30 s at most) to reach the scheduler [s, default 60]")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("--out", default=None, help=f"output folder (default ./{RESULTS}/COMMAND)")
+
+
+def add_benchmark_parser(sub):
+    b = sub.add_parser("benchmark", help="a test set of instances x solvers x settings, scored as qpbenchmark "
+                                         "scores solvers: report.md, summary.csv, performance profiles")
+    b.add_argument("set_name", nargs="?", default=None, metavar="SET", help="a test set name or file (--list: the sets)")
+    b.add_argument("--list", action="store_true", help="list the test sets on the search path and their sizes")
+    b.add_argument("--solvers", default=None,
+                   help="comma-separated solvers, or all (default: the set's), non-learners, learners")
+    b.add_argument("--settings", default=None, metavar="default,high-accuracy,...",
+                   help="comma-separated settings: default, high-accuracy, mid-accuracy, low-accuracy (default: default)")
+    b.add_argument("--set", action="append", metavar="KEY=VALUE", help="a solver setting over every settings")
+    b.add_argument("--certify", type=float, default=None, metavar="TOL",
+                   help="certified refinement of every run; executable = certified within TOL %% at --rate")
+    b.add_argument("--rate", type=float, default=1000.0, help="controller rate of the check [Hz] (default 1000)")
+    add_execution_args(b, "benchmark")
+    add_sweep_args(b, None)   # an instance fixes its seed: no --repeat
+    b.add_argument("--figure-format", default="png", type=str.lower, choices=FIGURE_FORMATS,
+                   help="the profiles' file format: png (default), pdf or svg")
+    b.set_defaults(func=_cmd_benchmark)
+
+
+def _cmd_benchmark(args):
+    from .cli_benchmark import cmd_benchmark
+    return cmd_benchmark(args)
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -498,6 +527,7 @@ def build_parser():
     add_sweep_args(rp, 10)
     add_figure_args(rp)
     rp.set_defaults(func=cmd_reproduce)
+    add_benchmark_parser(sub)
     ck = sub.add_parser("check", help="independent torque check of a trajectory.csv or trajectory_<rate>hz.csv "
                                       "(ours or another tool's)")
     ck.add_argument("trajectory")

@@ -27,6 +27,11 @@ class SettingsError(TotpError):
     """A solver settings file or a --set override is malformed."""
 
 
+class SetFileError(TotpError):
+    """A benchmark test-set file (experiments/testset.py) is missing or malformed (names the file,
+    the instance and the field)."""
+
+
 class SolverNotFound(TotpError):
     """An unknown solver name; the message lists the registered ones."""
 

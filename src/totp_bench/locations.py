@@ -9,6 +9,7 @@ path may hold any of:
     paths/NAME.toml           a path (`--path NAME`)
     solvers/NAME.toml         settings of solver NAME over its defaults ([settings] table)
     model-sets/NAME.toml      a model set: plants a plan is checked or run on (model/plant_file.py)
+    test-sets/NAME.toml       a benchmark test set (`totp-bench benchmark NAME`; experiments/testset.py)
 
 The first hit wins, so a user's robot or settings file shadows a shipped one of the same name.
 Every folder of TOTP_BENCH_HOME must exist (a missing one or a file there is a TotpError naming
@@ -25,7 +26,7 @@ from pathlib import Path
 
 from .errors import TotpError
 
-KINDS = ("robots", "paths", "solvers", "model-sets")
+KINDS = ("robots", "paths", "solvers", "model-sets", "test-sets")
 RESULTS = "totp-bench-results"   # the default results folder, in the current directory
 _PACKAGE_DATA: Path | None = None
 
@@ -55,12 +56,12 @@ def home_dirs() -> list[Path]:
         if kind != "folder":
             what = "does not exist" if kind == "missing" else f"is {kind}, not a folder"
             raise TotpError(f"TOTP_BENCH_HOME: {d} {what} (each of its folders, separated by {os.pathsep!r}, "
-                            "must be a folder holding robots/, paths/, solvers/ or model-sets/)")
+                            "must be a folder holding robots/, paths/, solvers/, model-sets/ or test-sets/)")
     return dirs
 
 
 def search_dirs(kind: str) -> list[Path]:
-    """Where data of one kind ("robots", "paths", "solvers", "model-sets") is looked for, first hit first."""
+    """Where data of one kind (KINDS) is looked for, first hit first."""
     if kind not in KINDS:
         raise ValueError(f"unknown data kind {kind!r}")
     return [h / kind for h in home_dirs()] + [package_data() / kind]
@@ -149,7 +150,8 @@ def find(kind: str, name: str) -> Path | None:
             return cand
         if file_kind(target) != "missing":
             raise TotpError(not_regular(target, {"robots": "robot file", "paths": "path file",
-                                                 "solvers": "settings file", "model-sets": "model-set file"}[kind]))
+                                                 "solvers": "settings file", "model-sets": "model-set file",
+                                                 "test-sets": "test-set file"}[kind]))
     return None
 
 

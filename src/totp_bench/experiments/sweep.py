@@ -51,9 +51,10 @@ class Ticker:
 
 
 def run_sweep(jobs, outdir, executor, timeout=None, rerun=False, quiet=False, meta=None,
-              keep_failed=False) -> ResultStore:
+              keep_failed=False, keep_arrays=True) -> ResultStore:
     """Run the jobs not yet done: a row in results.csv counts as done unless rerun; a failed row
-    only with keep_failed (by default a rerun retries it). Interrupted (Ctrl-C, SIGINT): the
+    only with keep_failed (by default a rerun retries it). keep_arrays=False: the rows only, no
+    profiles/ (a benchmark scores rows; its profiles at N = 100,000 would be megabytes each). Interrupted (Ctrl-C, SIGINT): the
     executor stops its runs and a KeyboardInterrupt says how many rows results.csv keeps."""
     try:
         store = ResultStore(outdir)
@@ -77,7 +78,7 @@ def run_sweep(jobs, outdir, executor, timeout=None, rerun=False, quiet=False, me
     ticker = Ticker(bar, todo)
     try:
         for job, row, arrays in results:
-            store.add(row, arrays)
+            store.add(row, arrays if keep_arrays else {})
             finished += 1
             ticker.done(job, row)
     except KeyboardInterrupt:

@@ -1,0 +1,137 @@
+"""`totp-bench benchmark SET` and `benchmark --list`: a test set (experiments/testset.py) run on the
+sweep machinery (resumable, --jobs, --scheduler) and scored as qpbenchmark scores solvers
+(experiments/scoring.py): results.csv, runs.csv (every scored run), summary.csv, report.md and the
+performance profiles, in --out (default ./totp-bench-results/benchmark/SET)."""
+
+import sys
+from pathlib import Path
+
+from . import cli_checks
+from .errors import TotpError, one_line
+from .locations import default_results
+
+
+def list_lines() -> tuple[list, int]:
+    """One line per test set on the search path (name, instances, solvers, purpose); a set file that
+    does not load is its error line. Returns (lines, how many did not load)."""
+    from .experiments.testset import load_set, set_names
+    lines, broken = [], 0
+    for name in set_names():
+        try:
+            ts = load_set(name)
+        except TotpError as exc:
+            lines.append(f"{name}: cannot be loaded: {one_line(exc)}")
+            broken += 1
+            continue
+        solvers = ", ".join(ts.solvers) if ts.solvers else "all solvers"
+        lines.append(f"{ts.name}: {len(ts)} instances, time limit {ts.time_limit:g} s, {solvers} ({ts.source})")
+        lines.append(f"    {ts.description}")
+    return lines, broken
+
+
+def _plan(args, ts):
+    from .experiments.benchmark import BenchmarkPlan, choose_settings, choose_solvers
+    from .experiments.compare import split_settings
+    solvers = choose_solvers(args.solvers, ts)
+    if not solvers:
+        raise TotpError(f"--solvers {args.solvers!r}: none of the set's solvers ({', '.join(ts.solvers or ())}) is left")
+    per_solver, unused = split_settings(solvers, cli_checks.set_keys(args.set))
+    if unused:
+        raise TotpError(f"--set {unused[0]}=...: no listed solver has this setting ({', '.join(solvers)})")
+    for bad in ("seed", "levels"):
+        if bad in cli_checks.set_keys(args.set):
+            raise TotpError(f"--set {bad}=...: a benchmark instance fixes {'M' if bad == 'levels' else 'the seed'}; "
+                            "drop it (or write another set)")
+    if args.certify is not None and not args.certify > 0:
+        raise TotpError(f"--certify {args.certify}: the tolerance must be a positive percentage")
+    cli_checks.check_rate(args.rate)
+    execute = ()
+    request = cli_checks.execution_request(args)
+    if request is not None:
+        execute = tuple(sorted({**request[0], "plants": request[1]}.items()))
+    return BenchmarkPlan(ts, solvers, choose_settings(args.settings), tuple(per_solver.items()),
+                         certify=args.certify, rate=float(args.rate), execute=execute)
+
+
+def _validate(plan):
+    """Every instance builds and every setting is valid, before the first run; an instance that does
+    not is one line naming the set file and the instance."""
+    from .experiments.validate import validate_jobs
+    by_tag = {}
+    for j in plan.jobs():
+        by_tag.setdefault(j.tag, []).append(j)
+    for inst in plan.test_set.instances:
+        try:
+            validate_jobs(by_tag.get(f"{plan.test_set.name}/{inst.name}", []))
+        except TotpError as exc:
+            raise TotpError(f"{plan.test_set.source}: instance {inst.name!r}: {one_line(exc)}") from None
+
+
+def score_store(plan, store, time_limit):
+    """(scored runs, references, summary) of a benchmark's results."""
+    from .experiments import scoring
+    runs = plan.runs()
+    refs = scoring.references(runs, store.frame, {i.name: plan.reference_job(i) for i in plan.test_set.instances})
+    scored = scoring.score(scoring.run_table(runs, store.frame), refs, time_limit, certify=plan.certify is not None)
+    return scored, refs, scoring.summary(scored)
+
+
+def write_benchmark_files(plan, store, time_limit, figure_format="png") -> list:
+    """runs.csv, summary.csv, the profiles and report.md of a benchmark's results (each written whole)."""
+    from .atomic import write_frame, write_text
+    from .reports.benchmark_report import benchmark_report
+    from .reports.profile_figures import profile_figures
+    scored, refs, summary = score_store(plan, store, time_limit)
+    out = store.outdir
+    write_frame(out / "runs.csv", scored.drop(columns=["key"]))
+    write_frame(out / "summary.csv", summary)
+    figures = profile_figures(scored, out, list(plan.settings), f"test set {plan.test_set.name}", figure_format)
+    meta = {**store.read_meta(), "time_limit": time_limit}
+    write_text(out / "report.md", benchmark_report(plan.test_set, plan, scored, refs, summary, meta, figures))
+    return [out / "report.md", out / "runs.csv", out / "summary.csv", *figures]
+
+
+def summary_lines(summary, settings) -> list:
+    lines = []
+    for st in settings:
+        g = summary[summary["settings"] == st]
+        lines.append(f"{st} settings: solver, success %, correct %, time (x best), gap (shm)")
+        for r in g.itertuples():
+            lines.append(f"  {r.solver:<13} {r.success_pct:5.0f} {r.correct_pct:5.0f} {r.time_slowdown:8.1f} "
+                         f"{r.gap_shgeom:10.2e}")
+    return lines
+
+
+def cmd_benchmark(args):
+    from .experiments.executors import make_executor
+    from .experiments.sweep import run_sweep
+    from .experiments.testset import load_set
+    if args.list:
+        if args.set_name is not None:
+            raise TotpError(f"--list lists every set: drop {args.set_name!r}")
+        lines, broken = list_lines()
+        print("\n".join(lines) if lines else "no test sets on the search path")
+        return 1 if broken else 0
+    if args.set_name is None:
+        raise TotpError("name a test set (totp-bench benchmark --list shows them)")
+    cli_checks.check_sweep_args(args)
+    cli_checks.check_sweep_options(args)
+    ts = load_set(args.set_name)
+    plan = _plan(args, ts)
+    cli_checks.check_settings_files(plan.solvers)
+    time_limit = float(args.timeout) if args.timeout is not None else ts.time_limit
+    _validate(plan)
+    out = Path(args.out) if args.out else default_results() / "benchmark" / ts.name
+    jobs = plan.jobs()
+    executor = make_executor(args.jobs, args.scheduler, time_limit, worker_wait=args.worker_wait)
+    store = run_sweep(jobs, out, executor, time_limit, args.rerun, args.quiet,
+                      meta={"command": "benchmark", "argv": sys.argv[1:], "set": ts.name, "time_limit": time_limit,
+                            "solvers": list(plan.solvers), "settings": list(plan.settings)},
+                      keep_failed=args.keep_failed, keep_arrays=False)
+    written = write_benchmark_files(plan, store, time_limit, args.figure_format)
+    if not args.quiet:
+        _, _, summary = score_store(plan, store, time_limit)
+        print("\n".join(summary_lines(summary, plan.settings)))
+        print(f"benchmark {ts.name}: {len(ts)} instances x {len(plan.solvers)} solvers x {len(plan.settings)} "
+              f"settings ({len(jobs)} runs with the references); {written[0]}")
+    return 0
