@@ -33,7 +33,8 @@ def _write(tmp_path, text, name="mini.toml"):
 def test_a_four_instance_set_end_to_end(tmp_path, capsys):
     src = _write(tmp_path, MINI)
     out = tmp_path / "bench"
-    args = ["benchmark", str(src), "--solvers", "reachability,ni-like,grid-dp", "--out", str(out), "--quiet"]
+    args = ["benchmark", str(src), "--solvers", "reachability,ni-like,grid-dp", "--out", str(out), "--quiet",
+            "--in-process"]
     assert main(args) == 0
     for name in ("results.csv", "runs.csv", "summary.csv", "report.md", "profile_time.png", "profile_gap.png"):
         assert (out / name).is_file(), name
@@ -65,7 +66,7 @@ def test_a_four_instance_set_end_to_end(tmp_path, capsys):
 def test_the_reference_runs_even_when_reachability_is_not_scored(tmp_path):
     src = _write(tmp_path, MINI.replace('points = [30, 40]', 'points = 30'))
     out = tmp_path / "b"
-    assert main(["benchmark", str(src), "--solvers", "ni-like", "--out", str(out), "--quiet"]) == 0
+    assert main(["benchmark", str(src), "--solvers", "ni-like", "--out", str(out), "--quiet", "--in-process"]) == 0
     res = pd.read_csv(out / "results.csv")
     assert sorted(res["solver"]) == ["ni-like", "ni-like", "reachability", "reachability"]
     assert set(pd.read_csv(out / "runs.csv")["solver"]) == {"ni-like"}

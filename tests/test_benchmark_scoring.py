@@ -115,3 +115,12 @@ def test_reported_s():
     assert scoring.reported_s("x at s = 0.125000 (joint 3)") == 0.125
     assert scoring.reported_s("at s = 1e-3") == 1e-3
     assert math.isnan(scoring.reported_s("no place named"))
+
+
+def test_a_run_over_the_time_limit_did_not_succeed():
+    refs = pd.DataFrame({"reference_T": [2.0], "proven": [True]}, index=pd.Index(["p"], name="instance"))
+    row = {"instance": "p", "settings": "default", "solver": "slow", "key": "k", "expect": "solvable",
+           "infeasible_at": None, "status": "optimal", "T": 2.0, "time": 61.0, "grid_violation_pct": 0.0,
+           "violation_pct": 0.0, "executable_check": True, "certified": False, "reason": "", "path_error_mm": np.nan}
+    t = scoring.score(pd.DataFrame([row]), refs, time_limit=60.0)
+    assert not t["success"].iloc[0] and not t["correct"].iloc[0] and t["score_time"].iloc[0] == 60.0

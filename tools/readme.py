@@ -230,7 +230,60 @@ def execute_block() -> str:
     return text + _source(path, commit, "; reachability on the reference case, path error max per plant")
 
 
-BLOCKS = {"prior-readings": prior_readings_block, "readings": readings_block, "findings": findings_block, "headline": headline_block, "certify": certify_block,
+BENCHMARK_SETS = ("paper", "arms", "hard", "scale", "grid")
+
+
+def _benchmark_summaries():
+    """{set: (summary frame, sweep.json)} of the committed benchmark runs (results/benchmark/SET)."""
+    out = {}
+    for name in BENCHMARK_SETS:
+        d = ROOT / "results" / "benchmark" / name
+        if (d / "summary.csv").is_file():
+            out[name] = (pd.read_csv(d / "summary.csv"), json.loads((d / "sweep.json").read_text()))
+    return out
+
+
+def benchmark_block() -> str:
+    """The headline per-set table of the committed benchmark run: per solver and set, the correct
+    rate and the time's slowdown against the set's best solver (default settings)."""
+    runs = _benchmark_summaries()
+    if not runs:
+        return "(no committed benchmark run: results/benchmark/ is empty)\n"
+    solvers = list(dict.fromkeys(s for frame, _ in runs.values() for s in frame["solver"]))
+    rows = []
+    for solver in solvers:
+        row = {"solver": solver}
+        for name, (frame, _) in runs.items():
+            g = frame[(frame["solver"] == solver) & (frame["settings"] == "default")]
+            row[f"{name} ({int(frame['instances'].iloc[0])})"] = (
+                f"{g['correct_pct'].iloc[0]:.0f} % · {g['time_slowdown'].iloc[0]:.1f}x" if len(g) else "")
+        rows.append(row)
+    commits = ", ".join(sorted({c.get("commit", "") for _, m in runs.values() for c in m.get("calls", [])} - {""}))
+    walls = "; ".join(f"{name}: {_wall(m)}" for name, (_, m) in runs.items())
+    return (_md(pd.DataFrame(rows)) + _source(ROOT / "results" / "benchmark", commits,
+                                              f"; per set (instances): correct rate · time slowdown against the "
+                                              f"set's best solver, default settings; {walls}"))
+
+
+def benchmark_sets_block() -> str:
+    """Every committed benchmark run's summary (default settings), one table per set."""
+    runs = _benchmark_summaries()
+    if not runs:
+        return "(no committed benchmark run: results/benchmark/ is empty)\n"
+    parts = []
+    for name, (frame, meta) in runs.items():
+        g = frame[frame["settings"] == "default"]
+        tab = pd.DataFrame({"solver": g["solver"], "success [%]": g["success_pct"].round(0),
+                            "correct [%]": g["correct_pct"].round(0), "executable [%]": g["executable_pct"].round(0),
+                            "time (x best)": g["time_slowdown"].round(1), "time shm [s]": g["time_shgeom_s"],
+                            "gap shm": g["gap_shgeom"].map(lambda v: f"{v:.2e}")})
+        parts.append(f"**{name}** ({int(g['instances'].iloc[0])} instances; {_wall(meta)}; "
+                     f"[report](../results/benchmark/{name}/report.md))\n\n" + _md(tab))
+    commits = ", ".join(sorted({c.get("commit", "") for _, m in runs.values() for c in m.get("calls", [])} - {""}))
+    return "\n\n".join(parts) + _source(ROOT / "results" / "benchmark", commits, "; default settings")
+
+
+BLOCKS = {"benchmark": benchmark_block, "benchmark-sets": benchmark_sets_block, "prior-readings": prior_readings_block, "readings": readings_block, "findings": findings_block, "headline": headline_block, "certify": certify_block,
           "torque-modes": torque_modes_block, "fresh": fresh_block, "suite": suite_block, "execute": execute_block}
 
 

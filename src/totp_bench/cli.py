@@ -424,7 +424,9 @@ def add_sweep_args(p, default_repeat):
         p.add_argument("--repeat", type=int, default=default_repeat, help="runs per combination (seeds 0..R-1)")
     p.add_argument("--jobs", type=int, default=1, help="parallel runs on this machine (process pool)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
-    p.add_argument("--timeout", type=float, default=None, help="per-run timeout [s]; a late run is a failed row")
+    p.add_argument("--timeout", type=float, default=None,
+                   help="per-run timeout [s]; a late run is a failed row" + (" (default: the set's time_limit)"
+                                                                          if default_repeat is None else ""))
     p.add_argument("--rerun", action="store_true", help="run again the rows already in the results")
     p.add_argument("--keep-failed", action="store_true",
                    help="keep the failed rows of an earlier run as done (default: a rerun retries them)")
@@ -451,6 +453,9 @@ def add_benchmark_parser(sub):
     b.add_argument("--rate", type=float, default=1000.0, help="controller rate of the check [Hz] (default 1000)")
     add_execution_args(b, "benchmark")
     add_sweep_args(b, None)   # an instance fixes its seed: no --repeat
+    b.add_argument("--in-process", action="store_true",
+                   help="run here, one after the other, not in a worker process: nothing stops a run at the time "
+                        "limit, which then applies when scoring (a run over it counts as failed)")
     b.add_argument("--figure-format", default="png", type=str.lower, choices=FIGURE_FORMATS,
                    help="the profiles' file format: png (default), pdf or svg")
     b.set_defaults(func=_cmd_benchmark)

@@ -123,7 +123,10 @@ def cmd_benchmark(args):
     _validate(plan)
     out = Path(args.out) if args.out else default_results() / "benchmark" / ts.name
     jobs = plan.jobs()
-    executor = make_executor(args.jobs, args.scheduler, time_limit, worker_wait=args.worker_wait)
+    if args.in_process and (args.jobs > 1 or args.scheduler):
+        raise TotpError("--in-process runs one run at a time here: drop --jobs or --scheduler")
+    executor = make_executor(1, None, None) if args.in_process else make_executor(
+        args.jobs, args.scheduler, time_limit, worker_wait=args.worker_wait)
     store = run_sweep(jobs, out, executor, time_limit, args.rerun, args.quiet,
                       meta={"command": "benchmark", "argv": sys.argv[1:], "set": ts.name, "time_limit": time_limit,
                             "solvers": list(plan.solvers), "settings": list(plan.settings)},

@@ -82,7 +82,7 @@ class BenchmarkPlan:
                    discretisation=inst.discretisation, points=inst.points,
                    levels=inst.levels if grid else None, overrides=tuple(sorted(profile.items())),
                    tag=f"{self.test_set.name}/{inst.name}", scheme=inst.scheme, certify=self.certify,
-                   rate=self.rate, execute=tuple(self.execute))
+                   rate=self.rate, headroom=tuple(inst.headroom), execute=tuple(self.execute))
 
     def runs(self) -> list:
         return [Run(inst, st, name, self.job(inst, name, st))
@@ -92,7 +92,7 @@ class BenchmarkPlan:
         """The reference run of an instance: reachability at default settings, one solve, no execution."""
         return Job(REFERENCE_SOLVER, robot=inst.robot, path=inst.path, torque=inst.torque, friction=inst.friction,
                    discretisation=inst.discretisation, points=inst.points, tag=f"{self.test_set.name}/{inst.name}",
-                   scheme=inst.scheme, rate=self.rate)
+                   scheme=inst.scheme, rate=self.rate, headroom=tuple(inst.headroom))
 
     def jobs(self) -> list:
         """Every job of the benchmark, each once: the scored runs, then the reference runs not among them."""

@@ -10,7 +10,9 @@ Per run (instance x settings x solver):
   "solved" return code was honest.)
 - executable: successful and, with --certify, certified; else the check at the controller rate
   found no violation above its tolerance (0.5 %).
-- time: the computation time; a run that did not succeed counts as the time limit (qpbenchmark).
+- time: the computation time; a run that did not succeed counts as the time limit (qpbenchmark). A
+  run over the time limit did not succeed (a worker process stops it there; --in-process, it is
+  scored so).
 - gap: T / reference - 1 (at least 0); a run that did not succeed counts as FAIL_GAP. Instances
   expected to be infeasible have no gap.
 Per (settings, solver): success, correct and executable rates [%], and the shifted geometric
@@ -140,7 +142,8 @@ def score(table: pd.DataFrame, refs: pd.DataFrame, time_limit: float, certify: b
     t = table.copy()
     infeasible = t["expect"] == "infeasible"
     traj = _trajectory_ok(t)
-    t["success"] = np.where(infeasible, t["status"] == "infeasible", traj)
+    in_time = t["time"].fillna(np.inf) <= time_limit     # a run over the limit (not stopped: --in-process) failed
+    t["success"] = np.where(infeasible, t["status"] == "infeasible", traj) & in_time
     ref = t["instance"].map(refs["reference_T"]).astype(float)
     with np.errstate(divide="ignore", invalid="ignore"):
         gap = t["T"] / ref - 1.0

@@ -22,6 +22,7 @@ then the package's data), or given as a file. Its layout:
     discretisation = "uniform"         # or selective (default; points is then its target)
     scheme = "collocation"             # or interpolation
     levels = 2000                      # M of the grid solvers' phase plane (default: theirs)
+    headroom = "torque=0.1"            # plan on limits lowered by these fractions (as --headroom; default none)
     expect = "infeasible"              # optional: "solvable" (default) or "infeasible"
     infeasible_at = 0.4312             # with expect = "infeasible": the s of the first point infeasible at rest
     note = "why this instance is here"
@@ -47,7 +48,7 @@ EXPECTS = ("solvable", "infeasible")
 DISCRETISATIONS = ("selective", "uniform")
 DEFAULT_TIME_LIMIT = 60.0     # s per run, as qpbenchmark's per-set time limit (10 s by default, 1000 s on Maros-Meszaros)
 SET_KEYS = ("name", "description", "solvers", "time_limit")
-INSTANCE_FIELDS = ("robot", "path", "torque", "friction", "points", "discretisation", "scheme", "levels")
+INSTANCE_FIELDS = ("robot", "path", "torque", "friction", "points", "discretisation", "scheme", "levels", "headroom")
 INSTANCE_KEYS = ("name", *INSTANCE_FIELDS, "expect", "infeasible_at", "note")
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 
@@ -64,14 +65,16 @@ class Instance:
     discretisation: str = "selective"
     scheme: str = "collocation"
     levels: int | None = None
+    headroom: tuple = (0.0, 0.0)       # (torque, speed) fractions the planning limits are lowered by
     expect: str = "solvable"
     infeasible_at: float | None = None
     note: str = ""
 
     def describe(self) -> str:
         m = f", M = {self.levels}" if self.levels is not None else ""
+        h = f", headroom torque {self.headroom[0]:g} speed {self.headroom[1]:g}" if any(self.headroom) else ""
         return (f"{self.robot} / {self.path or '(default path)'}, {self.torque} torque, friction {self.friction}, "
-                f"{self.discretisation} N = {self.points}{m}, {self.scheme}")
+                f"{self.discretisation} N = {self.points}{m}, {self.scheme}{h}")
 
 
 @dataclass(frozen=True)
@@ -127,6 +130,15 @@ def _check_value(where: str, key: str, value):
         if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
             raise bad(f"must be a whole number in [{lo}, {hi}]")
         return value
+    if key == "headroom":
+        from ..errors import ProblemError
+        from ..problem.models import Headroom
+        if not isinstance(value, str):
+            raise bad('write it as --headroom takes it, e.g. "torque=0.1" or "torque=0.1,speed=0.05"')
+        try:
+            return tuple(Headroom.parse(value, "headroom").checked("headroom"))
+        except ProblemError as exc:
+            raise bad(str(exc)) from None
     if key == "infeasible_at":
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
             raise bad("must be a number in [0, 1] (the path parameter s)")

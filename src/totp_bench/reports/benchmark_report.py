@@ -124,6 +124,8 @@ def instance_table(scored: pd.DataFrame, refs: pd.DataFrame, settings: str, inst
         ref = refs.loc[inst.name]
         if inst.expect == "infeasible":
             rt = f"infeasible at s = {inst.infeasible_at:g}"
+            if ref["reference_status"] in scoring.TRAJECTORY:   # the reference solver found a trajectory
+                rt += f" (but {REFERENCE_SOLVER} is {ref['reference_status']}: the expectation is contradicted)"
         elif np.isfinite(ref["reference_T"]):
             rt = f"{ref['reference_T']:.6g}" + ("" if ref["proven"] else " (not proven)")
         else:

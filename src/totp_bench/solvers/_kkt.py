@@ -180,77 +180,209 @@ def _merit(f, c, s, ds, a_p, mu, nu):
     return v
 
 
+@njit(cache=True, inline="always")
+def _row(y0, y1, a, b0, c0, b1, c1, d, far):
+    """c_m, dc/dy_k, dc/dy_{k+1} of one row (the arithmetic of _rows_eval; the far terms only
+    where the rows have them: a near row's zero far terms add exactly nothing)."""
+    if far:
+        return (a * (y1 * y1 - y0 * y0) + (b0 * y0 + c0) * y0 + (b1 * y1 + c1) * y1 + d,
+                2.0 * (b0 - a) * y0 + c0, 2.0 * (b1 + a) * y1 + c1)
+    return a * (y1 * y1 - y0 * y0) + (b0 * y0 + c0) * y0 + d, 2.0 * (b0 - a) * y0 + c0, 2.0 * a * y1
+
+
+@njit(cache=True)
+def _objective_into(y, dl, w, grad, h):
+    """_objective in place (grad, h): returns w T(y)."""
+    N = y.size
+    f = 0.0
+    grad[0] = 0.0
+    for k in range(N - 1):
+        sm = y[k] + y[k + 1]
+        f += 2.0 * dl[k] / sm
+        gk = -2.0 * w * dl[k] / (sm * sm)
+        grad[k] += gk
+        grad[k + 1] = gk
+        h[k] = w * 4.0 * dl[k] / (sm * sm * sm)
+    return w * f
+
+
+@njit(cache=True)
+def _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, a_p, a_d, mu, pscale, fl):
+    """_kkt_error with the rows evaluated at y on the fly, segment by segment (ptr: the rows of
+    segment k are ptr[k]..ptr[k+1]-1); the sums of every point in the order of _kkt_error."""
+    N = y.size
+    rp = 0.0
+    rc = 0.0
+    dmax = 0.0
+    r1 = grad[0]
+    b1 = abs(grad[0])
+    for k in range(N - 1):
+        r0, b0 = r1, b1
+        r1 = grad[k + 1]
+        b1 = abs(r1)
+        y0, y1 = y[k], y[k + 1]
+        for m in range(ptr[k], ptr[k + 1]):
+            c, g0, g1 = _row(y0, y1, a[m], B0[m], G0[m], B1[m], G1[m], D[m], far)
+            lm = lam[m] + a_d * dlam[m]
+            sm = s[m] + a_p * ds[m]
+            t0 = lm * g0
+            t1 = lm * g1
+            r0 += t0
+            r1 += t1
+            b0 += abs(t0)
+            b1 += abs(t1)
+            rp = max(rp, abs(c + sm) / pscale[m])
+            rc = max(rc, abs(sm * lm - mu))
+        if k >= 1:
+            dmax = max(dmax, abs(r0) / max(1.0, fl * b0))
+    return max(dmax, rp, rc)
+
+
+@njit(cache=True)
+def _merit_at(f, y, ptr, a, B0, G0, B1, G1, D, far, s, ds, a_p, mu, nu):
+    """_merit with the rows evaluated at y on the fly."""
+    v = f
+    for k in range(y.size - 1):
+        for m in range(ptr[k], ptr[k + 1]):
+            c, _, _ = _row(y[k], y[k + 1], a[m], B0[m], G0[m], B1[m], G1[m], D[m], far)
+            sm = s[m] + a_p * ds[m]
+            v += nu * abs(c + sm) - mu * math.log(sm)
+    return v
+
+
+@njit(cache=True)
+def _ldl_inner(d, e, shift, scale, p, l):
+    """_ldl of the tridiagonal matrix d[1:n-1] + shift scale, e[1:n-2] (the interior points), in
+    place into p, l (same indices); returns the min pivot, -1 as soon as a pivot is not positive."""
+    n = d.size
+    p[1] = d[1] + shift * scale[1]
+    pmin = p[1]
+    for i in range(2, n - 1):
+        if p[i - 1] <= 0.0:
+            return -1.0
+        l[i - 1] = e[i - 1] / p[i - 1]
+        p[i] = d[i] + shift * scale[i] - l[i - 1] * e[i - 1]
+        pmin = min(pmin, p[i])
+    return pmin
+
+
 @njit(cache=True)
 def interior_point(y0, dl, rows, w, tol, trace):
     """KKT point of the problem of the module docstring from y0 (y0[0], y0[-1] kept: the ends);
     w scales T to O(1) per step; trace, rows per iteration: mu, KKT error, primal and dual step, 1
     if a step lowered the KKT error (NO_TRACE for none; no default value: numba keys its disk cache
     on a default array's identity, so a default made the cache miss in every process). Returns
-    (y, lam, iterations, converged)."""
+    (y, lam, iterations, converged). The rows must be ordered by segment (as stages() and
+    near_rows give them). No allocation in the iterations: the rows are evaluated where they are
+    used, segment by segment (three passes over the rows per iteration: the Newton matrix, the
+    step, each trial of the line search), the work arrays allocated once."""
     N = y0.size
-    seg = rows.seg
+    seg, B0, G0, B1, G1, D = rows.seg, rows.beta0, rows.gamma0, rows.beta1, rows.gamma1, rows.delta
     M = seg.size
+    a = np.empty(M)
+    ptr = np.zeros(N, np.int64)          # rows of segment k: ptr[k] .. ptr[k+1]-1
+    far = False
+    for m in range(M):
+        k = seg[m]
+        if m > 0 and k < seg[m - 1]:
+            raise ValueError("interior_point: the rows must be ordered by segment")
+        ptr[k + 1] += 1
+        a[m] = rows.alpha[m] * 0.5 / dl[k]
+        if B1[m] != 0.0 or G1[m] != 0.0:
+            far = True
+    for k in range(N - 1):
+        ptr[k + 1] += ptr[k]
+    fl = ROUND_OFF * 2.220446049250313e-16 / tol
     y = y0.copy()
-    c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
-    ct = np.empty(M); g0t = np.empty(M); g1t = np.empty(M)
-    zero = np.zeros(M)
-    _rows_eval(y, dl, rows, c, g0, g1)
-    f, grad, h = _objective(y, dl, w)
+    yt = np.empty(N)
+    grad = np.empty(N); h = np.empty(N - 1)
+    gradt = np.empty(N); ht = np.empty(N - 1)
+    d = np.empty(N); e = np.empty(N); rhs = np.empty(N); scale = np.empty(N)
+    p = np.empty(N); l = np.empty(N); dy = np.zeros(N)
+    s = np.empty(M); lam = np.empty(M); pscale = np.empty(M)
+    ds = np.zeros(M); dlam = np.zeros(M)
     mu = MU0
-    s = np.maximum(-c, 1e-2)
-    lam = mu / s
+    for m in range(M):
+        k = seg[m]
+        a0, a1 = y[k], y[k + 1]
+        c, _, _ = _row(a0, a1, a[m], B0[m], G0[m], B1[m], G1[m], D[m], far)
+        s[m] = max(-c, 1e-2)
+        lam[m] = mu / s[m]
+        mag = (abs(rows.alpha[m]) * 0.5 / dl[k] * (a0 * a0 + a1 * a1) + abs(B0[m]) * a0 * a0 + abs(G0[m]) * a0
+               + abs(B1[m]) * a1 * a1 + abs(G1[m]) * a1 + abs(D[m]))
+        pscale[m] = max(1.0, fl * mag)
+    f = _objective_into(y, dl, w, grad, h)
     nu = 10.0
-    ds = np.empty(M)
-    dlam = np.empty(M)
-    pscale = _primal_scale(y, dl, rows, tol)
-    err = _kkt_error(grad, seg, c, g0, g1, s, zero, lam, zero, 0.0, 0.0, mu, pscale, tol)
+    err = _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, 0.0, 0.0, mu, pscale, fl)
     for it in range(MAX_ITER):
         if err <= max(10.0 * mu, tol):
             if mu <= MU_MIN and err <= tol:
                 return y, lam, it, True
             mu = MU_MIN     # one jump: measured faster than 0.2 mu or mu^1.5 steps (bench_exact.py cases)
-            err = _kkt_error(grad, seg, c, g0, g1, s, zero, lam, zero, 0.0, 0.0, mu, pscale, tol)
+            err = _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, 0.0, 0.0, mu, pscale, fl)
             continue
-        # the tridiagonal Newton matrix (H + J' Sigma J) on y_1..y_{N-2}
-        d = _constraint_curvature(lam, dl, rows, N)
-        e = np.zeros(N - 1)
-        rhs = -grad
+        # the tridiagonal Newton matrix (H + sum lambda Hess c + J' Sigma J) on y_1..y_{N-2}
+        d1 = 0.0
+        r1 = -grad[0]
         for k in range(N - 1):
-            d[k] += h[k]
-            d[k + 1] += h[k]
-            e[k] += h[k]
-        for m in range(M):
-            k = seg[m]
-            sig = lam[m] / s[m]
-            d[k] += sig * g0[m] * g0[m]
-            d[k + 1] += sig * g1[m] * g1[m]
-            e[k] += sig * g0[m] * g1[m]
-            q = sig * (c[m] + s[m]) + mu / s[m]
-            rhs[k] -= g0[m] * q
-            rhs[k + 1] -= g1[m] * q
-        dd = d[1:N - 1].copy()
-        ee = e[1:N - 2].copy()
-        scale = 1.0 + np.abs(dd)
-        p, l, pmin = _ldl(dd, ee)
+            d0, r0 = d1, r1
+            d1 = 0.0
+            r1 = -grad[k + 1]
+            ek = h[k]
+            y0, y1 = y[k], y[k + 1]
+            for m in range(ptr[k], ptr[k + 1]):
+                am = a[m]
+                c, g0, g1 = _row(y0, y1, am, B0[m], G0[m], B1[m], G1[m], D[m], far)
+                lm = lam[m]
+                inv = 1.0 / s[m]
+                sig = lm * inv
+                q = sig * (c + s[m]) + mu * inv
+                d0 += lm * (2.0 * B0[m] - 2.0 * am) + sig * g0 * g0
+                if far:
+                    d1 += lm * (2.0 * B1[m] + 2.0 * am) + sig * g1 * g1
+                else:
+                    d1 += lm * (2.0 * am) + sig * g1 * g1
+                ek += sig * g0 * g1
+                r0 -= g0 * q
+                r1 -= g1 * q
+            d[k] = d0 + (h[k - 1] + h[k] if k >= 1 else h[k])
+            e[k] = ek
+            rhs[k] = r0
+        d[N - 1] = d1 + h[N - 2]
+        rhs[N - 1] = r1
+        for k in range(1, N - 1):
+            scale[k] = 1.0 + abs(d[k])
+        pmin = _ldl_inner(d, e, 0.0, scale, p, l)
         shift = 0.0
         for _ in range(80):                       # inertia correction: H may be indefinite
             if pmin > 0.0:
                 break
             shift = 1e-10 if shift == 0.0 else 4.0 * shift
-            p, l, pmin = _ldl(dd + shift * scale, ee)
-        dy = np.zeros(N)
-        dy[1:N - 1] = _ldl_solve(p, l, rhs[1:N - 1])
+            pmin = _ldl_inner(d, e, shift, scale, p, l)
+        if N > 2:                                 # dy on the interior points (dy[0] = dy[N-1] = 0)
+            dy[1] = rhs[1]
+            for i in range(2, N - 1):
+                dy[i] = rhs[i] - l[i - 1] * dy[i - 1]
+            for i in range(1, N - 1):
+                dy[i] /= p[i]
+            for i in range(N - 3, 0, -1):
+                dy[i] -= l[i] * dy[i + 1]
         ap = 1.0
         ad = 1.0
-        for m in range(M):
-            k = seg[m]
-            jd = g0[m] * dy[k] + g1[m] * dy[k + 1]
-            ds[m] = -(c[m] + s[m]) - jd
-            dlam[m] = lam[m] / s[m] * (jd + c[m] + s[m]) - lam[m] + mu / s[m]
-            if ds[m] < 0.0:                       # fraction to the boundary: s, lambda, y > 0
-                ap = min(ap, -TAU * s[m] / ds[m])
-            if dlam[m] < 0.0:
-                ad = min(ad, -TAU * lam[m] / dlam[m])
+        for k in range(N - 1):
+            y0, y1, dy0, dy1 = y[k], y[k + 1], dy[k], dy[k + 1]
+            for m in range(ptr[k], ptr[k + 1]):
+                c, g0, g1 = _row(y0, y1, a[m], B0[m], G0[m], B1[m], G1[m], D[m], far)
+                jd = g0 * dy0 + g1 * dy1
+                sm, lm = s[m], lam[m]
+                dsm = -(c + sm) - jd
+                dlm = lm / sm * (jd + c + sm) - lm + mu / sm
+                ds[m] = dsm
+                dlam[m] = dlm
+                if dsm < 0.0:                     # fraction to the boundary: s, lambda, y > 0
+                    ap = min(ap, -TAU * sm / dsm)
+                if dlm < 0.0:
+                    ad = min(ad, -TAU * lm / dlm)
         for k in range(1, N - 1):
             if dy[k] < 0.0:
                 ap = min(ap, -TAU * y[k] / dy[k])
@@ -260,11 +392,12 @@ def interior_point(y0, dl, rows, w, tol, trace):
         lowered = False
         a_p, a_d = ap, ad
         err_t = err
+        ft = f
         for _ in range(8):
-            yt = y + a_p * dy
-            _rows_eval(yt, dl, rows, ct, g0t, g1t)
-            ft, gradt, ht = _objective(yt, dl, w)
-            err_t = _kkt_error(gradt, seg, ct, g0t, g1t, s, ds, lam, dlam, a_p, a_d, mu, pscale, tol)
+            for k in range(N):
+                yt[k] = y[k] + a_p * dy[k]
+            ft = _objective_into(yt, dl, w, gradt, ht)
+            err_t = _kkt_err(yt, gradt, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, a_p, a_d, mu, pscale, fl)
             if err_t <= (1.0 - 1e-4 * a_p) * err:
                 lowered = True
                 break
@@ -273,29 +406,31 @@ def interior_point(y0, dl, rows, w, tol, trace):
         if lowered:
             ap, ad = a_p, a_d
         else:
-            nu = max(nu, 1.1 * np.max(lam + ad * dlam) + 1.0)
-            m0 = _merit(f, c, s, ds, 0.0, mu, nu)
-            yt = y + ap * dy
-            _rows_eval(yt, dl, rows, ct, g0t, g1t)
-            ft, gradt, ht = _objective(yt, dl, w)
+            top = -math.inf
+            for m in range(M):
+                top = max(top, lam[m] + ad * dlam[m])
+            nu = max(nu, 1.1 * top + 1.0)
+            m0 = _merit_at(f, y, ptr, a, B0, G0, B1, G1, D, far, s, ds, 0.0, mu, nu)
+            for k in range(N):
+                yt[k] = y[k] + ap * dy[k]
+            ft = _objective_into(yt, dl, w, gradt, ht)
             for _ in range(30):
-                if _merit(ft, ct, s, ds, ap, mu, nu) <= m0 + 1e-12 * abs(m0):
+                if _merit_at(ft, yt, ptr, a, B0, G0, B1, G1, D, far, s, ds, ap, mu, nu) <= m0 + 1e-12 * abs(m0):
                     break
                 ap *= 0.5
-                yt = y + ap * dy
-                _rows_eval(yt, dl, rows, ct, g0t, g1t)
-                ft, gradt, ht = _objective(yt, dl, w)
-            err_t = _kkt_error(gradt, seg, ct, g0t, g1t, s, ds, lam, dlam, ap, ad, mu, pscale, tol)
+                for k in range(N):
+                    yt[k] = y[k] + ap * dy[k]
+                ft = _objective_into(yt, dl, w, gradt, ht)
+            err_t = _kkt_err(yt, gradt, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, ap, ad, mu, pscale, fl)
         if it < trace.shape[0]:
             trace[it, 0], trace[it, 1], trace[it, 2], trace[it, 3], trace[it, 4] = mu, err, ap, ad, lowered
-        y = yt
+        y, yt = yt, y
         for m in range(M):
             s[m] += ap * ds[m]
             lam[m] += ad * dlam[m]
-        c, ct = ct, c
-        g0, g0t = g0t, g0
-        g1, g1t = g1t, g1
-        f, grad, h = ft, gradt, ht
+        f = ft
+        grad, gradt = gradt, grad
+        h, ht = ht, h
         err = err_t
     return y, lam, MAX_ITER, False
 
