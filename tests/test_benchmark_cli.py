@@ -63,14 +63,19 @@ def test_a_four_instance_set_end_to_end(tmp_path, capsys):
     assert len(pd.read_csv(out / "results.csv")) == rows
 
 
-def test_the_reference_runs_even_when_reachability_is_not_scored(tmp_path):
+def test_from_python_the_reference_runs_even_when_reachability_is_not_scored(tmp_path):
+    import totp_bench as tb
     src = _write(tmp_path, MINI.replace('points = [30, 40]', 'points = 30'))
     out = tmp_path / "b"
-    assert main(["benchmark", str(src), "--solvers", "ni-like", "--out", str(out), "--quiet", "--in-process"]) == 0
+    bench = tb.benchmark(str(src), solvers=["ni-like"], out=out)       # in this process: jobs 1, no timeout
+    assert bench.folder == out and list(bench.summary["solver"]) == ["ni-like"]
+    assert bench.references["proven"].all() and len(bench.runs) == 2
     res = pd.read_csv(out / "results.csv")
     assert sorted(res["solver"]) == ["ni-like", "ni-like", "reachability", "reachability"]
     assert set(pd.read_csv(out / "runs.csv")["solver"]) == {"ni-like"}
     assert "reachability's certified optimum on 2 of them" in (out / "report.md").read_text()
+    with pytest.raises(tb.TotpError, match="overrides for 'socp'"):
+        tb.benchmark(str(src), solvers=["ni-like"], out=out, overrides={"socp": {"clarabel_tol": 1e-6}})
 
 
 @pytest.mark.parametrize("edit, words", [

@@ -21,7 +21,8 @@ experiments -> reports -> api and cli.
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "solve": "api", "compare": "api", "discrete_problem": "api", "Result": "api",
+    "solve": "api", "compare": "api", "discrete_problem": "api", "Result": "api", "benchmark": "api",
+    "BenchmarkResult": "api",
     "TimedTrajectory": "evaluation.timed",
     "load_robot": "model.robot_file", "robot_from_urdf": "model.robot_file", "Robot": "model.robot",
     "load_path": "model.path_file",

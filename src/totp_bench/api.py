@@ -6,6 +6,7 @@ functions, with the CLI's names.
     res.status, res.T, res.computation_time, res.executable
     q = res.trajectory(0.1); qd = res.trajectory(0.1, order=1); tau = res.trajectory.torque(0.1)
     df = tb.compare("gsk_rb03a1", solvers=["reachability", "toppra", "socp"], points=200)
+    bench = tb.benchmark("paper", solvers="non-learners"); bench.summary
 
 `robot` is a robot name (totp-bench robots), a robot folder, or a Robot (tb.load_robot, or
 tb.robot_from_urdf in Python); `path` a path name, a path file, a JointPath (tb.load_path, or the
@@ -15,6 +16,7 @@ subclass with the one-line message the CLI prints. docs/api.md is the tutorial."
 
 import dataclasses
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -332,3 +334,47 @@ def _check_grid_size(solver, problem):
     bad = grid_size_problem(problem.N, getattr(solver.settings, "levels", None)) if solver.capabilities.grid else ""
     if bad:
         raise TotpError(bad)
+
+
+class BenchmarkResult(NamedTuple):
+    """What `benchmark` returns: the per (settings, solver) summary, every scored run, each
+    instance's reference T, and the folder holding results.csv, report.md and the profiles."""
+    summary: pd.DataFrame
+    runs: pd.DataFrame
+    references: pd.DataFrame
+    folder: Path
+
+
+def benchmark(test_set, solvers=None, settings="default", *, out=None, jobs=1, timeout=None, certify=None,
+              rate=1000.0, overrides=None, in_process=None, figure_format="png", quiet=True) -> BenchmarkResult:
+    """The CLI's `benchmark SET` (docs/benchmark.md): `test_set` a set name or file, `solvers` a
+    list or 'all' / 'non-learners' / 'learners' (None: the set's), `settings` a list of qpbenchmark
+    settings names, `overrides` {solver: {key: value}} over every settings. `out` (default
+    ./totp-bench-results/benchmark/SET) is resumed: the runs already there are not run again.
+    `in_process` (default: when jobs is 1 and no timeout is given) runs here, the time limit then
+    applied when scoring; else in `jobs` worker processes that stop a run at the time limit."""
+    from .experiments.benchmark import BenchmarkPlan, choose_settings, choose_solvers, validate_plan
+    from .experiments.executors import make_executor
+    from .experiments.sweep import run_sweep
+    from .experiments.testset import load_set
+    from .locations import default_results
+    from .reports.benchmark_files import write_benchmark_files
+    ts = load_set(test_set)
+    names = choose_solvers(solvers if solvers is None or isinstance(solvers, str) else ",".join(solvers), ts)
+    chosen = choose_settings(settings if isinstance(settings, str) else ",".join(settings))
+    bad = [n for n in (overrides or {}) if n not in names]
+    if bad:
+        raise TotpError(f"benchmark: overrides for {bad[0]!r}, which is not among the solvers ({', '.join(names)})")
+    check_run_options(certify, True, rate, 10)
+    plan = BenchmarkPlan(ts, names, chosen, tuple((n, tuple(sorted((overrides or {}).get(n, {}).items())))
+                                                   for n in names), certify=certify, rate=float(rate))
+    validate_plan(plan)
+    limit = float(timeout) if timeout is not None else ts.time_limit
+    here = (jobs == 1 and timeout is None) if in_process is None else bool(in_process)
+    executor = make_executor(1, None, None) if here else make_executor(int(jobs), None, limit)
+    folder = Path(out) if out is not None else default_results() / "benchmark" / ts.name
+    store = run_sweep(plan.jobs(), folder, executor, limit, quiet=quiet,
+                      meta={"command": "benchmark (Python)", "set": ts.name, "time_limit": limit,
+                            "solvers": list(names), "settings": list(chosen)}, keep_arrays=False)
+    _, scored, refs, summary = write_benchmark_files(plan, store, limit, figure_format)
+    return BenchmarkResult(summary, scored, refs, folder)

@@ -53,44 +53,6 @@ def _plan(args, ts):
                          certify=args.certify, rate=float(args.rate), execute=execute)
 
 
-def _validate(plan):
-    """Every instance builds and every setting is valid, before the first run; an instance that does
-    not is one line naming the set file and the instance."""
-    from .experiments.validate import validate_jobs
-    by_tag = {}
-    for j in plan.jobs():
-        by_tag.setdefault(j.tag, []).append(j)
-    for inst in plan.test_set.instances:
-        try:
-            validate_jobs(by_tag.get(f"{plan.test_set.name}/{inst.name}", []))
-        except TotpError as exc:
-            raise TotpError(f"{plan.test_set.source}: instance {inst.name!r}: {one_line(exc)}") from None
-
-
-def score_store(plan, store, time_limit):
-    """(scored runs, references, summary) of a benchmark's results."""
-    from .experiments import scoring
-    runs = plan.runs()
-    refs = scoring.references(runs, store.frame, {i.name: plan.reference_job(i) for i in plan.test_set.instances})
-    scored = scoring.score(scoring.run_table(runs, store.frame), refs, time_limit, certify=plan.certify is not None)
-    return scored, refs, scoring.summary(scored)
-
-
-def write_benchmark_files(plan, store, time_limit, figure_format="png") -> list:
-    """runs.csv, summary.csv, the profiles and report.md of a benchmark's results (each written whole)."""
-    from .atomic import write_frame, write_text
-    from .reports.benchmark_report import benchmark_report
-    from .reports.profile_figures import profile_figures
-    scored, refs, summary = score_store(plan, store, time_limit)
-    out = store.outdir
-    write_frame(out / "runs.csv", scored.drop(columns=["key"]))
-    write_frame(out / "summary.csv", summary)
-    figures = profile_figures(scored, out, list(plan.settings), f"test set {plan.test_set.name}", figure_format)
-    meta = {**store.read_meta(), "time_limit": time_limit}
-    write_text(out / "report.md", benchmark_report(plan.test_set, plan, scored, refs, summary, meta, figures))
-    return [out / "report.md", out / "runs.csv", out / "summary.csv", *figures]
-
-
 def summary_lines(summary, settings) -> list:
     lines = []
     for st in settings:
@@ -103,9 +65,11 @@ def summary_lines(summary, settings) -> list:
 
 
 def cmd_benchmark(args):
+    from .experiments.benchmark import validate_plan
     from .experiments.executors import make_executor
     from .experiments.sweep import run_sweep
     from .experiments.testset import load_set
+    from .reports.benchmark_files import write_benchmark_files
     if args.list:
         if args.set_name is not None:
             raise TotpError(f"--list lists every set: drop {args.set_name!r}")
@@ -120,7 +84,7 @@ def cmd_benchmark(args):
     plan = _plan(args, ts)
     cli_checks.check_settings_files(plan.solvers)
     time_limit = float(args.timeout) if args.timeout is not None else ts.time_limit
-    _validate(plan)
+    validate_plan(plan)
     out = Path(args.out) if args.out else default_results() / "benchmark" / ts.name
     jobs = plan.jobs()
     if args.in_process and (args.jobs > 1 or args.scheduler):
@@ -131,9 +95,8 @@ def cmd_benchmark(args):
                       meta={"command": "benchmark", "argv": sys.argv[1:], "set": ts.name, "time_limit": time_limit,
                             "solvers": list(plan.solvers), "settings": list(plan.settings)},
                       keep_failed=args.keep_failed, keep_arrays=False)
-    written = write_benchmark_files(plan, store, time_limit, args.figure_format)
+    written, _, _, summary = write_benchmark_files(plan, store, time_limit, args.figure_format)
     if not args.quiet:
-        _, _, summary = score_store(plan, store, time_limit)
         print("\n".join(summary_lines(summary, plan.settings)))
         print(f"benchmark {ts.name}: {len(ts)} instances x {len(plan.solvers)} solvers x {len(plan.settings)} "
               f"settings ({len(jobs)} runs with the references); {written[0]}")

@@ -103,3 +103,27 @@ class BenchmarkPlan:
             j = self.reference_job(inst)
             out.setdefault(j.key(), j)
         return list(out.values())
+
+
+def validate_plan(plan: BenchmarkPlan):
+    """Every instance builds and every setting is valid, before the first run; an instance that does
+    not is one TotpError naming the set file and the instance."""
+    from ..errors import one_line
+    from .validate import validate_jobs
+    by_tag = {}
+    for j in plan.jobs():
+        by_tag.setdefault(j.tag, []).append(j)
+    for inst in plan.test_set.instances:
+        try:
+            validate_jobs(by_tag.get(f"{plan.test_set.name}/{inst.name}", []))
+        except TotpError as exc:
+            raise TotpError(f"{plan.test_set.source}: instance {inst.name!r}: {one_line(exc)}") from None
+
+
+def score_results(plan: BenchmarkPlan, frame, time_limit: float):
+    """(scored runs, references, summary) of a benchmark's results.csv frame (scoring.py)."""
+    from . import scoring
+    runs = plan.runs()
+    refs = scoring.references(runs, frame, {i.name: plan.reference_job(i) for i in plan.test_set.instances})
+    scored = scoring.score(scoring.run_table(runs, frame), refs, time_limit, certify=plan.certify is not None)
+    return scored, refs, scoring.summary(scored)

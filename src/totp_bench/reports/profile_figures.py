@@ -52,6 +52,23 @@ def profile_figure(scored, metric: str, settings_list, title: str):
     return fig
 
 
+PALETTE = 64   # colours of a PNG profile: a few solver colours on white, 3x smaller than RGBA, the same picture
+
+
+def _palette_png(path):
+    """The PNG at `path` as a palette PNG of PALETTE colours (Pillow's median cut: deterministic),
+    replaced whole: a committed benchmark run keeps its figures small."""
+    from PIL import Image
+    tmp = path.with_name(f".{path.name}.palette.png")
+    try:
+        with Image.open(path) as im:
+            im.convert("RGB").quantize(colors=PALETTE, method=Image.Quantize.MEDIANCUT).save(tmp, optimize=True)
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def profile_figures(scored, outdir, settings_list, title: str, figure_format="png") -> list:
     """profile_time.<fmt> and profile_gap.<fmt> in outdir (the gap only if an instance is solvable)."""
     paths = []
@@ -59,5 +76,8 @@ def profile_figures(scored, outdir, settings_list, title: str, figure_format="pn
         if metric == "gap" and not (scored["expect"] != "infeasible").any():
             continue
         fig = profile_figure(scored, metric, settings_list, title)
-        paths.append(_save(fig, outdir / f"profile_{metric}", figure_format))
+        path = _save(fig, outdir / f"profile_{metric}", figure_format)
+        if path.suffix == ".png":
+            _palette_png(path)
+        paths.append(path)
     return paths

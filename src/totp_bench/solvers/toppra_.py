@@ -293,14 +293,15 @@ class Toppra(Solver):
     @staticmethod
     def _failure(problem, sd, K, exact):
         """(status, reason) when a toppra pass gave no usable profile, else None. An empty set of
-        the approximation proves infeasibility only if the scenario fails at rest somewhere."""
+        the approximation proves infeasibility only if the scenario fails at rest somewhere; where it
+        does, the reason names the first such point first."""
         if sd is None:
             why = f"toppra: {_controllable_failure(problem, K)}"
+            k = problem.infeasible_at_rest()
+            if k is not None:   # named first: the first point that cannot be held (toppra's empty set lies after it)
+                return "infeasible", f"{violated_at_rest(problem.s[k])}; {why}"
             if exact:
                 return "infeasible", why
-            k = problem.infeasible_at_rest()
-            if k is not None:
-                return "infeasible", f"{why}; {violated_at_rest(problem.s[k])}"
             return "failed", f"{why} under the conservative approximation (the scenario itself may be feasible)"
         if np.isnan(sd).any():
             return "failed", f"toppra's forward pass failed at s = {problem.s[int(np.nonzero(np.isnan(sd))[0][0])]:.6f}"
