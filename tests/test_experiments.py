@@ -37,6 +37,27 @@ def test_compare_writes_results_report_and_figures(tmp_path):
     assert any(f.startswith("phase_plane") for f in figs) and any(f.startswith("torques") for f in figs)
 
 
+def test_a_torque_figure_drawn_during_the_sweep_is_the_one_the_end_draws(tmp_path):
+    """A solver's torque figure is drawn as soon as its last run is in (reports/early_figures.py),
+    not again at the end, and it is byte for byte the figure the end (or `plot`) draws."""
+    from totp_bench.reports.early_figures import EarlyTorqueFigures
+    from totp_bench.reports.figures import job_problem, torque_figures
+    from totp_bench.reports.sweep_files import write_sweep_files
+    from totp_bench.reports.tables import prepare
+    jobs = [Job("ni-like", discretisation="uniform", points=40, tag="t"),
+            Job("nigm", discretisation="uniform", points=40, levels=60, tag="t")]
+    early = EarlyTorqueFigures(jobs, tmp_path / "s", torque_solvers=["ni-like"])
+    seen = []
+    store = run_sweep(jobs, tmp_path / "s", InProcess(), quiet=True,
+                      on_row=lambda st, job: (early(st, job), seen.append(sorted(early.paths))))
+    assert seen == [["ni-like"], ["ni-like"]] or seen == [[], ["ni-like"]]   # drawn once its run was in
+    assert early.remaining() == [] and len(early.drawn()) == 1
+    made = write_sweep_files(store, lambda f: "report", torque_solvers=["ni-like"], early=early)
+    assert sum(p.name.startswith("torques") for p in made) == 1               # not drawn twice
+    again = torque_figures(prepare(store.frame), store, tmp_path, job_problem, ["ni-like"])
+    assert again[0].read_bytes() == early.drawn()[0].read_bytes()
+
+
 def test_forced_failure_is_a_failed_row_and_the_sweep_goes_on(tmp_path):
     """A run that fails for a reason other than its input (here: past --timeout) is a failed row
     with its reason; the other runs go on; a rerun retries it unless --keep-failed."""

@@ -295,11 +295,17 @@ def _figure_options(args, solvers=None) -> dict:
     return {"figure_format": args.figure_format, "torque_solvers": chosen}
 
 
-def _finish_sweep(store, title, render, args):
+def _early_figures(jobs, out, args):
+    """The torque figures drawn during the sweep (reports/early_figures.py), as run_sweep's on_row."""
+    from .reports.early_figures import EarlyTorqueFigures
+    return EarlyTorqueFigures(jobs, Path(out), **_figure_options(args))
+
+
+def _finish_sweep(store, title, render, args, early=None):
     from .reports.console import sweep_line
     from .reports.sweep_files import write_sweep_files
     quiet = args.quiet
-    figures = write_sweep_files(store, render, **_figure_options(args))
+    figures = write_sweep_files(store, render, **_figure_options(args), early=early)
     if not quiet:
         print(sweep_line(title, store, figures))
     return 0
@@ -351,10 +357,11 @@ def cmd_compare(args):
     _figure_options(args, names)
     out = Path(args.out) if args.out else default_results() / "compare"
     validate_jobs(jobs)
+    early = _early_figures(jobs, out, args)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
-                      meta={"command": "compare", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
+                      meta={"command": "compare", "argv": sys.argv[1:]}, keep_failed=args.keep_failed, on_row=early)
     return _finish_sweep(store, "compare", lambda f: sweep_report(f, "totp-bench comparison", store.read_meta()),
-                         args)
+                         args, early)
 
 
 def cmd_reproduce(args):
@@ -373,10 +380,11 @@ def cmd_reproduce(args):
     _figure_options(args, list(dict.fromkeys(job.solver for job in jobs)))
     out = Path(args.out) if args.out else default_results() / "reproduce"
     validate_jobs(jobs)
+    early = _early_figures(jobs, out, args)
     store = run_sweep(jobs, out, _executor(args), args.timeout, args.rerun, args.quiet,
-                      meta={"command": "reproduce", "argv": sys.argv[1:]}, keep_failed=args.keep_failed)
+                      meta={"command": "reproduce", "argv": sys.argv[1:]}, keep_failed=args.keep_failed, on_row=early)
     return _finish_sweep(store, f"reproduce {args.table}",
-                         lambda f: reproduce_report(f, args.table, meta=store.read_meta()), args)
+                         lambda f: reproduce_report(f, args.table, meta=store.read_meta()), args, early)
 
 
 def cmd_check(args):

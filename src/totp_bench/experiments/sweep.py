@@ -51,10 +51,12 @@ class Ticker:
 
 
 def run_sweep(jobs, outdir, executor, timeout=None, rerun=False, quiet=False, meta=None,
-              keep_failed=False, keep_arrays=True) -> ResultStore:
+              keep_failed=False, keep_arrays=True, on_row=None) -> ResultStore:
     """Run the jobs not yet done: a row in results.csv counts as done unless rerun; a failed row
     only with keep_failed (by default a rerun retries it). keep_arrays=False: the rows only, no
-    profiles/ (a benchmark scores rows; its profiles at N = 100,000 would be megabytes each). Interrupted (Ctrl-C, SIGINT): the
+    profiles/ (a benchmark scores rows; its profiles at N = 100,000 would be megabytes each).
+    on_row(store, job): called after each finished run is written (the figures of a solver whose
+    runs are all in: reports/early_figures.py); it must not raise. Interrupted (Ctrl-C, SIGINT): the
     executor stops its runs and a KeyboardInterrupt says how many rows results.csv keeps."""
     try:
         store = ResultStore(outdir)
@@ -81,6 +83,8 @@ def run_sweep(jobs, outdir, executor, timeout=None, rerun=False, quiet=False, me
             store.add(row, arrays if keep_arrays else {})
             finished += 1
             ticker.done(job, row)
+            if on_row is not None:
+                on_row(store, job)
     except KeyboardInterrupt:
         raise KeyboardInterrupt(f"{finished} of {len(todo)} run(s) finished, kept in {store.csv}; the same "
                                 "command runs the others") from None

@@ -9,13 +9,19 @@ from ..errors import TotpError
 from .figures import all_figures, check_format, job_problem
 
 
-def write_sweep_files(store, render, figure_format="png", torque_solvers=None) -> list:
-    """report.md (`render(frame)`) and the figures of a sweep's results; the figures' paths."""
+def write_sweep_files(store, render, figure_format="png", torque_solvers=None, early=None) -> list:
+    """report.md (`render(frame)`) and the figures of a sweep's results; the figures' paths.
+    `early` (early_figures.EarlyTorqueFigures): the torque figures it drew during the sweep are
+    not drawn again."""
     figure_format = check_format(figure_format)   # a bad format: its own error, before report.md
     write_text(store.outdir / "report.md", render(store.frame))
+    if early is not None:
+        torque_solvers = [s for s in (torque_solvers or list(dict.fromkeys(store.frame.solver)))
+                          if s not in set(early.paths)]
     try:
-        return all_figures(store, torque_problem=job_problem, figure_format=figure_format,
-                           torque_solvers=torque_solvers)
+        return [*(early.drawn() if early is not None else []),
+                *all_figures(store, torque_problem=job_problem, figure_format=figure_format,
+                             torque_solvers=torque_solvers)]
     except Exception as exc:  # noqa: BLE001 - the results and report are complete; say so, no traceback
         raise TotpError(f"{store.outdir}: results.csv and report.md written, but the figures failed "
                         f"({type(exc).__name__}: {exc}); `totp-bench plot {store.outdir}` retries them") from exc
