@@ -70,7 +70,7 @@ def minimal_loop(s, up, nup, lo, nlo, ybar):
 
 # --- the per-phase timer --------------------------------------------------------------------
 PHASES = {reach: ("row_tables", "controllable_sets", "greedy_forward", "upper_profile", "polish", "verify_steps"),
-          kkt: ("near_rows", "interior_point", "max_violation", "lagrangian_bound")}
+          kkt: ("select_rows", "interior_point", "max_point_rows", "lagrangian_bound")}
 _acc = {}
 
 
@@ -162,8 +162,8 @@ def main():
         "after one warm-up; the minimal loop: the minimum of its repeats. The machine is shared (2 cores, other "
         "jobs): the minimum is the least noisy statistic, the numbers still move by 10-30 %.", "",
         markdown_table(main_cols, [[fmt(r[c]) for c in main_cols] for _, r in df.iterrows()]), "",
-        "Per phase (the fastest solve; nested: polish contains near_rows, interior_point, max_violation, "
-        "lagrangian_bound and stages):", "",
+        "Per phase (the fastest solve; nested: polish contains select_rows, interior_point, max_point_rows "
+        "and lagrangian_bound):", "",
         markdown_table(["case", "N"] + phase_cols,
                        [[r["case"], r["N"]] + [fmt(r[c]) for c in phase_cols] for _, r in df.iterrows()]), "",
         f"Fitted exponent over N = {FIT[0]:,}-{FIT[1]:,} (uniform): reachability {e_reach:.3f} (target <= 1.1), "

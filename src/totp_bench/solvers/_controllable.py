@@ -102,11 +102,10 @@ def row_tables(point_rows) -> RowTables:
 @njit(cache=True)
 def split_rows(alpha, beta, gamma, delta):
     """Per point: upper u-bounds P (alpha > 0), lower u-bounds Q (alpha < 0) as (c2, c1, c0) of
-    u = c2 y^2 + c1 y + c0, and state rows S (alpha = 0) as (beta, gamma, delta), with counts."""
+    u = c2 y^2 + c1 y + c0, and state rows S (alpha = 0) as (beta, gamma, delta), with counts.
+    Each table is as wide as its largest count (at least 1); entries beyond a point's count are
+    not set (every reader stops at the count)."""
     N, R = alpha.shape
-    up = np.zeros((N, R, 3))
-    lo = np.zeros((N, R, 3))
-    st = np.zeros((N, R, 3))
     nup = np.zeros(N, np.int64)
     nlo = np.zeros(N, np.int64)
     nst = np.zeros(N, np.int64)
@@ -114,23 +113,38 @@ def split_rows(alpha, beta, gamma, delta):
         for r in range(R):
             a = alpha[k, r]
             if a > ALPHA_TOL:
-                i = nup[k]
-                up[k, i, 0] = -beta[k, r] / a
-                up[k, i, 1] = -gamma[k, r] / a
-                up[k, i, 2] = -delta[k, r] / a
                 nup[k] += 1
             elif a < -ALPHA_TOL:
-                i = nlo[k]
-                lo[k, i, 0] = -beta[k, r] / a
-                lo[k, i, 1] = -gamma[k, r] / a
-                lo[k, i, 2] = -delta[k, r] / a
                 nlo[k] += 1
             else:
-                i = nst[k]
-                st[k, i, 0] = beta[k, r]
-                st[k, i, 1] = gamma[k, r]
-                st[k, i, 2] = delta[k, r]
                 nst[k] += 1
+    wu = max(1, nup.max()) if N else 1
+    wl = max(1, nlo.max()) if N else 1
+    ws = max(1, nst.max()) if N else 1
+    up = np.empty((N, wu, 3))
+    lo = np.empty((N, wl, 3))
+    st = np.empty((N, ws, 3))
+    for k in range(N):
+        iu = 0
+        il = 0
+        js = 0
+        for r in range(R):
+            a = alpha[k, r]
+            if a > ALPHA_TOL:
+                up[k, iu, 0] = -beta[k, r] / a
+                up[k, iu, 1] = -gamma[k, r] / a
+                up[k, iu, 2] = -delta[k, r] / a
+                iu += 1
+            elif a < -ALPHA_TOL:
+                lo[k, il, 0] = -beta[k, r] / a
+                lo[k, il, 1] = -gamma[k, r] / a
+                lo[k, il, 2] = -delta[k, r] / a
+                il += 1
+            else:
+                st[k, js, 0] = beta[k, r]
+                st[k, js, 1] = gamma[k, r]
+                st[k, js, 2] = delta[k, r]
+                js += 1
     return up, nup, lo, nlo, st, nst
 
 

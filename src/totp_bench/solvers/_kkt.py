@@ -36,13 +36,15 @@ import math
 import numpy as np
 from numba import njit
 
+from ..problem.constraints import StageRows
 from ..problem.profile import execution_time
 
 TAU = 0.995        # fraction to the boundary
 MU0 = 1e-4         # first barrier parameter (T is scaled to O(1) per step, the rows are O(1))
 MU_MIN = 1e-13
+S_FLOOR = 1e-2     # the least starting slack
 MAX_ITER = 300
-ROUND_OFF = 64.0   # the KKT error's floor: this many eps times the magnitude of the terms (_kkt_error)
+ROUND_OFF = 64.0   # the KKT error's floor: this many eps times the magnitude of the terms (_kkt_err)
 NO_TRACE = np.zeros((0, 5))   # interior_point's trace argument when no trace is wanted
 
 
@@ -108,78 +110,6 @@ def _ldl(d, e):
     return p, l, pmin
 
 
-@njit(cache=True)
-def _ldl_solve(p, l, b):
-    n = b.size
-    z = b.copy()
-    for i in range(1, n):
-        z[i] -= l[i - 1] * z[i - 1]
-    for i in range(n):
-        z[i] /= p[i]
-    for i in range(n - 2, -1, -1):
-        z[i] -= l[i] * z[i + 1]
-    return z
-
-
-@njit(cache=True)
-def _kkt_error(grad, seg, c, g0, g1, s, ds, lam, dlam, a_p, a_d, mu, pscale, tol):
-    """max(|dual residual| on the interior variables, |c + s|, |s lambda - mu|) at the slacks
-    s + a_p ds and multipliers lam + a_d dlam (c, g0, g1 already at the primal point). The dual
-    residual of point k and the primal residual of row m are measured against their round-off
-    floor (ROUND_OFF eps times the sum of the magnitudes of the terms: the dual residual's terms
-    grow as N^2 where rows of both segments of k are active, and cancel), where that floor is
-    above tol: without it the interior point stalled at the floor above tol from N = 50,000 on
-    (pscale: the primal factor of each row, _primal_scale)."""
-    N = grad.size
-    rd = grad.copy()
-    ab = np.abs(grad)
-    rp = 0.0
-    rc = 0.0
-    for m in range(seg.size):
-        k = seg[m]
-        lm = lam[m] + a_d * dlam[m]
-        sm = s[m] + a_p * ds[m]
-        t0 = lm * g0[m]
-        t1 = lm * g1[m]
-        rd[k] += t0
-        rd[k + 1] += t1
-        ab[k] += abs(t0)
-        ab[k + 1] += abs(t1)
-        rp = max(rp, abs(c[m] + sm) / pscale[m])
-        rc = max(rc, abs(sm * lm - mu))
-    fl = ROUND_OFF * 2.220446049250313e-16 / tol
-    dmax = 0.0
-    for k in range(1, N - 1):
-        dmax = max(dmax, abs(rd[k]) / max(1.0, fl * ab[k]))
-    return max(dmax, rp, rc)
-
-
-@njit(cache=True)
-def _primal_scale(y, dl, rows, tol):
-    """Per row: max(1, ROUND_OFF eps (sum of the magnitudes of its terms at y) / tol), the factor
-    _kkt_error divides the row's primal residual by."""
-    seg, A, B0, G0, B1, G1, D = rows.seg, rows.alpha, rows.beta0, rows.gamma0, rows.beta1, rows.gamma1, rows.delta
-    out = np.empty(seg.size)
-    fl = ROUND_OFF * 2.220446049250313e-16 / tol
-    for m in range(seg.size):
-        k = seg[m]
-        a0, a1 = y[k], y[k + 1]
-        mag = (abs(A[m]) * 0.5 / dl[k] * (a0 * a0 + a1 * a1) + abs(B0[m]) * a0 * a0 + abs(G0[m]) * a0
-               + abs(B1[m]) * a1 * a1 + abs(G1[m]) * a1 + abs(D[m]))
-        out[m] = max(1.0, fl * mag)
-    return out
-
-
-@njit(cache=True)
-def _merit(f, c, s, ds, a_p, mu, nu):
-    """l1-penalty barrier merit f - mu sum log s + nu |c + s|_1 at the slacks s + a_p ds."""
-    v = f
-    for m in range(c.size):
-        sm = s[m] + a_p * ds[m]
-        v += nu * abs(c[m] + sm) - mu * math.log(sm)
-    return v
-
-
 @njit(cache=True, inline="always")
 def _row(y0, y1, a, b0, c0, b1, c1, d, far):
     """c_m, dc/dy_k, dc/dy_{k+1} of one row (the arithmetic of _rows_eval; the far terms only
@@ -192,24 +122,31 @@ def _row(y0, y1, a, b0, c0, b1, c1, d, far):
 
 @njit(cache=True)
 def _objective_into(y, dl, w, grad, h):
-    """_objective in place (grad, h): returns w T(y)."""
+    """_objective in place (grad, h; one division per segment): returns w T(y)."""
     N = y.size
     f = 0.0
     grad[0] = 0.0
     for k in range(N - 1):
-        sm = y[k] + y[k + 1]
-        f += 2.0 * dl[k] / sm
-        gk = -2.0 * w * dl[k] / (sm * sm)
+        inv = 1.0 / (y[k] + y[k + 1])
+        t = 2.0 * dl[k] * inv
+        f += t
+        gk = -w * t * inv
         grad[k] += gk
         grad[k + 1] = gk
-        h[k] = w * 4.0 * dl[k] / (sm * sm * sm)
+        h[k] = -2.0 * gk * inv
     return w * f
 
 
 @njit(cache=True)
-def _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, a_p, a_d, mu, pscale, fl):
-    """_kkt_error with the rows evaluated at y on the fly, segment by segment (ptr: the rows of
-    segment k are ptr[k]..ptr[k+1]-1); the sums of every point in the order of _kkt_error."""
+def _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, a_p, a_d, mu, ipscale, fl):
+    """max(|dual residual| on the interior variables, |c + s|, |s lambda - mu|) at y, the slacks
+    s + a_p ds and multipliers lam + a_d dlam, the rows evaluated at y on the fly, segment by
+    segment (ptr: the rows of segment k are ptr[k]..ptr[k+1]-1). The dual residual of point k and
+    the primal residual of row m are measured against their round-off floor (ROUND_OFF eps times
+    the sum of the magnitudes of the terms: the dual residual's terms grow as N^2 where rows of
+    both segments of k are active, and cancel), where that floor is above tol (fl = ROUND_OFF eps
+    / tol): without it the interior point stalled at the floor above tol from N = 50,000 on
+    (ipscale: 1 / the primal factor of each row, set at the start)."""
     N = y.size
     rp = 0.0
     rc = 0.0
@@ -231,16 +168,19 @@ def _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, a_p, a_d
             r1 += t1
             b0 += abs(t0)
             b1 += abs(t1)
-            rp = max(rp, abs(c + sm) / pscale[m])
+            rp = max(rp, abs(c + sm) * ipscale[m])
             rc = max(rc, abs(sm * lm - mu))
         if k >= 1:
-            dmax = max(dmax, abs(r0) / max(1.0, fl * b0))
+            den = max(1.0, fl * b0)
+            if abs(r0) > dmax * den:
+                dmax = abs(r0) / den
     return max(dmax, rp, rc)
 
 
 @njit(cache=True)
 def _merit_at(f, y, ptr, a, B0, G0, B1, G1, D, far, s, ds, a_p, mu, nu):
-    """_merit with the rows evaluated at y on the fly."""
+    """l1-penalty barrier merit f - mu sum log s + nu |c + s|_1 at y and the slacks s + a_p ds
+    (the rows evaluated at y on the fly)."""
     v = f
     for k in range(y.size - 1):
         for m in range(ptr[k], ptr[k + 1]):
@@ -251,18 +191,27 @@ def _merit_at(f, y, ptr, a, B0, G0, B1, G1, D, far, s, ds, a_p, mu, nu):
 
 
 @njit(cache=True)
-def _ldl_inner(d, e, shift, scale, p, l):
-    """_ldl of the tridiagonal matrix d[1:n-1] + shift scale, e[1:n-2] (the interior points), in
-    place into p, l (same indices); returns the min pivot, -1 as soon as a pivot is not positive."""
+def _ldl_inner(d, e, shift, rhs, p, l, z):
+    """_ldl of the tridiagonal matrix d_i + shift (1 + |d_i|) on i = 1..n-2, e[1:n-2] (the
+    interior points), in place into p (the inverse pivots), l (same indices), with the forward
+    substitution z = L^-1 rhs; returns the min pivot, -1 as soon as a pivot is not positive
+    (p, l, z then incomplete)."""
     n = d.size
-    p[1] = d[1] + shift * scale[1]
-    pmin = p[1]
+    pi = d[1] + shift * (1.0 + abs(d[1]))
+    pmin = pi
+    z[1] = rhs[1]
     for i in range(2, n - 1):
-        if p[i - 1] <= 0.0:
+        if pi <= 0.0:
             return -1.0
-        l[i - 1] = e[i - 1] / p[i - 1]
-        p[i] = d[i] + shift * scale[i] - l[i - 1] * e[i - 1]
-        pmin = min(pmin, p[i])
+        inv = 1.0 / pi
+        p[i - 1] = inv
+        li = e[i - 1] * inv
+        l[i - 1] = li
+        z[i] = rhs[i] - li * z[i - 1]
+        pi = d[i] + shift * (1.0 + abs(d[i])) - li * e[i - 1]
+        pmin = min(pmin, pi)
+    if n > 2:
+        p[n - 2] = 1.0 / pi
     return pmin
 
 
@@ -273,7 +222,7 @@ def interior_point(y0, dl, rows, w, tol, trace):
     if a step lowered the KKT error (NO_TRACE for none; no default value: numba keys its disk cache
     on a default array's identity, so a default made the cache miss in every process). Returns
     (y, lam, iterations, converged). The rows must be ordered by segment (as stages() and
-    near_rows give them). No allocation in the iterations: the rows are evaluated where they are
+    select_rows give them). No allocation in the iterations: the rows are evaluated where they are
     used, segment by segment (three passes over the rows per iteration: the Newton matrix, the
     step, each trial of the line search), the work arrays allocated once."""
     N = y0.size
@@ -297,29 +246,29 @@ def interior_point(y0, dl, rows, w, tol, trace):
     yt = np.empty(N)
     grad = np.empty(N); h = np.empty(N - 1)
     gradt = np.empty(N); ht = np.empty(N - 1)
-    d = np.empty(N); e = np.empty(N); rhs = np.empty(N); scale = np.empty(N)
+    d = np.empty(N); e = np.empty(N); rhs = np.empty(N)
     p = np.empty(N); l = np.empty(N); dy = np.zeros(N)
-    s = np.empty(M); lam = np.empty(M); pscale = np.empty(M)
+    s = np.empty(M); lam = np.empty(M); ipscale = np.empty(M)
     ds = np.zeros(M); dlam = np.zeros(M)
     mu = MU0
     for m in range(M):
         k = seg[m]
         a0, a1 = y[k], y[k + 1]
         c, _, _ = _row(a0, a1, a[m], B0[m], G0[m], B1[m], G1[m], D[m], far)
-        s[m] = max(-c, 1e-2)
+        s[m] = max(-c, S_FLOOR)
         lam[m] = mu / s[m]
         mag = (abs(rows.alpha[m]) * 0.5 / dl[k] * (a0 * a0 + a1 * a1) + abs(B0[m]) * a0 * a0 + abs(G0[m]) * a0
                + abs(B1[m]) * a1 * a1 + abs(G1[m]) * a1 + abs(D[m]))
-        pscale[m] = max(1.0, fl * mag)
+        ipscale[m] = 1.0 / max(1.0, fl * mag)
     f = _objective_into(y, dl, w, grad, h)
     nu = 10.0
-    err = _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, 0.0, 0.0, mu, pscale, fl)
+    err = _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, 0.0, 0.0, mu, ipscale, fl)
     for it in range(MAX_ITER):
         if err <= max(10.0 * mu, tol):
             if mu <= MU_MIN and err <= tol:
                 return y, lam, it, True
             mu = MU_MIN     # one jump: measured faster than 0.2 mu or mu^1.5 steps (bench_exact.py cases)
-            err = _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, 0.0, 0.0, mu, pscale, fl)
+            err = _kkt_err(y, grad, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, 0.0, 0.0, mu, ipscale, fl)
             continue
         # the tridiagonal Newton matrix (H + sum lambda Hess c + J' Sigma J) on y_1..y_{N-2}
         d1 = 0.0
@@ -350,42 +299,36 @@ def interior_point(y0, dl, rows, w, tol, trace):
             rhs[k] = r0
         d[N - 1] = d1 + h[N - 2]
         rhs[N - 1] = r1
-        for k in range(1, N - 1):
-            scale[k] = 1.0 + abs(d[k])
-        pmin = _ldl_inner(d, e, 0.0, scale, p, l)
+        pmin = _ldl_inner(d, e, 0.0, rhs, p, l, dy)
         shift = 0.0
         for _ in range(80):                       # inertia correction: H may be indefinite
             if pmin > 0.0:
                 break
             shift = 1e-10 if shift == 0.0 else 4.0 * shift
-            pmin = _ldl_inner(d, e, shift, scale, p, l)
+            pmin = _ldl_inner(d, e, shift, rhs, p, l, dy)
         if N > 2:                                 # dy on the interior points (dy[0] = dy[N-1] = 0)
-            dy[1] = rhs[1]
-            for i in range(2, N - 1):
-                dy[i] = rhs[i] - l[i - 1] * dy[i - 1]
-            for i in range(1, N - 1):
-                dy[i] /= p[i]
+            dy[N - 2] *= p[N - 2]
             for i in range(N - 3, 0, -1):
-                dy[i] -= l[i] * dy[i + 1]
+                dy[i] = dy[i] * p[i] - l[i] * dy[i + 1]
         ap = 1.0
         ad = 1.0
         for k in range(N - 1):
             y0, y1, dy0, dy1 = y[k], y[k + 1], dy[k], dy[k + 1]
+            if k >= 1 and dy0 < 0.0:              # fraction to the boundary: y > 0
+                ap = min(ap, -TAU * y0 / dy0)
             for m in range(ptr[k], ptr[k + 1]):
                 c, g0, g1 = _row(y0, y1, a[m], B0[m], G0[m], B1[m], G1[m], D[m], far)
                 jd = g0 * dy0 + g1 * dy1
                 sm, lm = s[m], lam[m]
+                inv = 1.0 / sm
                 dsm = -(c + sm) - jd
-                dlm = lm / sm * (jd + c + sm) - lm + mu / sm
+                dlm = lm * inv * (jd + c + sm) - lm + mu * inv
                 ds[m] = dsm
                 dlam[m] = dlm
                 if dsm < 0.0:                     # fraction to the boundary: s, lambda, y > 0
                     ap = min(ap, -TAU * sm / dsm)
                 if dlm < 0.0:
                     ad = min(ad, -TAU * lm / dlm)
-        for k in range(1, N - 1):
-            if dy[k] < 0.0:
-                ap = min(ap, -TAU * y[k] / dy[k])
         # backtracking on the KKT error (primal and dual step scaled together): the first step
         # that lowers it is taken; if none does in 8 halvings, backtracking on the l1-penalty
         # barrier merit from the full step
@@ -397,7 +340,7 @@ def interior_point(y0, dl, rows, w, tol, trace):
             for k in range(N):
                 yt[k] = y[k] + a_p * dy[k]
             ft = _objective_into(yt, dl, w, gradt, ht)
-            err_t = _kkt_err(yt, gradt, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, a_p, a_d, mu, pscale, fl)
+            err_t = _kkt_err(yt, gradt, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, a_p, a_d, mu, ipscale, fl)
             if err_t <= (1.0 - 1e-4 * a_p) * err:
                 lowered = True
                 break
@@ -421,7 +364,7 @@ def interior_point(y0, dl, rows, w, tol, trace):
                 for k in range(N):
                     yt[k] = y[k] + ap * dy[k]
                 ft = _objective_into(yt, dl, w, gradt, ht)
-            err_t = _kkt_err(yt, gradt, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, ap, ad, mu, pscale, fl)
+            err_t = _kkt_err(yt, gradt, ptr, a, B0, G0, B1, G1, D, far, s, ds, lam, dlam, ap, ad, mu, ipscale, fl)
         if it < trace.shape[0]:
             trace[it, 0], trace[it, 1], trace[it, 2], trace[it, 3], trace[it, 4] = mu, err, ap, ad, lowered
         y, yt = yt, y
@@ -471,44 +414,105 @@ def lagrangian_bound(y, lam, lo, hi, dl, w, rows):
     return L, True
 
 
-# --- the problem's rows in the stage form above (constraints.StageRows) ----------------------
-def max_violation(y, dl, rows):
-    """The largest c_m(y) (rows are O(1)): <= 0 for a feasible profile."""
-    M = rows.seg.size
-    c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
-    _rows_eval(np.ascontiguousarray(y, dtype=float), dl, rows, c, g0, g1)
-    return float(c.max()) if M else 0.0
+# --- the problem's rows in the stage form above (constraints.StageRows), from the point rows ------
+@njit(cache=True, inline="always")
+def _point_row(k, r, y0, y1, dl, A, B, G, D, Ab, Bb, Gb, Db, far_part):
+    """c of row r of segment k of stages() from the point rows, with _rows_eval's arithmetic
+    (bit for bit): the near row of point k (far_part False) or the far row of point k+1 (True)."""
+    if far_part:
+        a = Ab[k + 1, r] * 0.5 / dl[k]
+        c, _, _ = _row(y0, y1, a, 0.0, 0.0, Bb[k + 1, r], Gb[k + 1, r], Db[k + 1, r], True)
+        return c
+    a = A[k, r] * 0.5 / dl[k]
+    c, _, _ = _row(y0, y1, a, B[k, r], G[k, r], 0.0, 0.0, D[k, r], False)
+    return c
 
 
-def near_rows(rows, dl, profiles, margin):
-    """The rows within `margin` of active (c > -margin, rows are O(1)) at any of the profiles.
-    Dropping the others is exact for the certificate (their multiplier is 0) as long as the final
-    profile holds every row, which polish checks."""
-    M = rows.seg.size
-    keep = np.zeros(M, bool)
-    c = np.empty(M); g0 = np.empty(M); g1 = np.empty(M)
-    for y in profiles:
-        _rows_eval(np.ascontiguousarray(y, dtype=float), dl, rows, c, g0, g1)
-        keep |= c > -margin
-    return rows._make(np.ascontiguousarray(z[keep]) for z in rows)
+@njit(cache=True)
+def select_rows(profiles, dl, A, B, G, D, Ab, Bb, Gb, Db, far, margin):
+    """The rows of stages() near active: (seg, [alpha, beta0, gamma0, beta1, gamma1, delta]) of
+    the rows with c > -margin[k] (per segment k) at any profile (the rows of `profiles`), in the
+    order of stages(), straight from the point rows (constraints.point_rows, (N, R) each; Ab..
+    the rows behind, read only with far) without building the full stage arrays. Dropping the
+    others is exact for the certificate (their multiplier is 0) as long as the final profile
+    holds every row, which polish checks (max_point_rows)."""
+    P, N = profiles.shape
+    R = A.shape[1]
+    parts = 2 if far else 1
+    keep = np.zeros((N - 1) * parts * R, np.bool_)
+    n = 0
+    for k in range(N - 1):
+        for part in range(parts):
+            for r in range(R):
+                j = (k * parts + part) * R + r
+                for q in range(P):
+                    if _point_row(k, r, profiles[q, k], profiles[q, k + 1], dl, A, B, G, D, Ab, Bb, Gb, Db,
+                                  part == 1) > -margin[k]:
+                        keep[j] = True
+                        n += 1
+                        break
+    seg = np.empty(n, np.int64)
+    out = np.zeros((6, n))
+    i = 0
+    for k in range(N - 1):
+        for part in range(parts):
+            for r in range(R):
+                if not keep[(k * parts + part) * R + r]:
+                    continue
+                seg[i] = k
+                if part == 0:
+                    out[0, i], out[1, i], out[2, i], out[5, i] = A[k, r], B[k, r], G[k, r], D[k, r]
+                else:
+                    out[0, i], out[3, i], out[4, i], out[5, i] = Ab[k + 1, r], Bb[k + 1, r], Gb[k + 1, r], Db[k + 1, r]
+                i += 1
+    return seg, out
 
 
-def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=0.6):
-    """Interior point from sd_start on the rows near active (near_rows; while the result
-    violates a dropped row, again with the rows near active at that result too), and the
+@njit(cache=True)
+def max_point_rows(y, dl, A, B, G, D, Ab, Bb, Gb, Db, far):
+    """The largest c_m(y) over every row of stages() (rows are O(1); <= 0 for a feasible
+    profile), straight from the point rows (as select_rows)."""
+    N = y.size
+    R = A.shape[1]
+    v = -math.inf
+    for k in range(N - 1):
+        for part in range(2 if far else 1):
+            for r in range(R):
+                v = max(v, _point_row(k, r, y[k], y[k + 1], dl, A, B, G, D, Ab, Bb, Gb, Db, part == 1))
+    return v if (N - 1) * R > 0 else 0.0
+
+
+MARGIN = 0.1     # polish keeps the rows within this of active (rows are O(1)) ...
+WIDE = 3         # ... and every row within this many segments of a segment the caller names (near)
+
+
+def polish(problem, sd_start, hi, lo=None, tol=1e-12, margin=MARGIN, near=None):
+    """Interior point from sd_start on the rows near active (c > -margin at sd_start; every row of
+    the segments within WIDE of a segment where `near` (a mask of the N-1 segments, optional) is
+    true: where the caller expects the optimum to leave sd_start, e.g. reachability's unproven
+    greedy steps; while the result violates a dropped row, again with the rows near active at
+    that result too: dropping rows is exact, only slower where it takes another round), and the
     certificate on the box [lo, hi] (lo = 0 by default). Returns dict(sd, T, converged,
     iterations, T_lower_bound (nan without a certificate), convex, max_violation over every row,
     box_bound: T of the box's top, the loose bound every feasible profile respects)."""
     s = problem.s
     dl = np.diff(s)
-    rows = problem.constraints.stages()
+    cons = problem.constraints
+    A, B, G, D = cons.point_rows("ahead")[:4]
+    far = bool(cons.far)
+    Ab, Bb, Gb, Db = cons.point_rows("behind")[:4] if far else (A, B, G, D)
     y0 = np.ascontiguousarray(sd_start, dtype=float)
     w = (problem.N - 1) / execution_time(s, y0)
+    margins = np.full(problem.N - 1, float(margin))
+    if near is not None:
+        for k in np.flatnonzero(near):
+            margins[max(0, k - WIDE):k + WIDE + 1] = math.inf
     profiles = [y0]
     for _ in range(4):
-        red = near_rows(rows, dl, profiles, margin)
+        seg, cols = select_rows(np.stack(profiles), dl, A, B, G, D, Ab, Bb, Gb, Db, far, margins)
+        red = StageRows(seg, *cols)
         y, lam, it, ok = interior_point(y0, dl, red, w, tol, NO_TRACE)
-        viol = max_violation(y, dl, rows)
+        viol = max_point_rows(y, dl, A, B, G, D, Ab, Bb, Gb, Db, far)
         if not ok or viol <= 1e-9:
             break
         profiles.append(y)

@@ -61,6 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ProblemError
+from ..problem.problem import violated_at_rest
 from ..problem.profile import execution_time
 from ._certificate import certified_bound, load_proof, verify_steps
 from ._controllable import (EMPTY, KERNEL, NO_CONVERGENCE, OUTSIDE, START, controllable_sets,
@@ -129,7 +130,7 @@ class Reachability(Solver):
         if not unproven.any():
             return Solution(self.name, problem.s.copy(), sd, "optimal", exact=True, extras=extras, **times)
         hi = upper_profile(problem.s, klo, khi, tables)
-        sol = self._exact(problem, sd, lambda: polish(problem, sd, hi, klo), extras, times)
+        sol = self._exact(problem, sd, lambda: polish(problem, sd, hi, klo, near=unproven), extras, times)
         return sol if sol is not None else self._unproven(problem, sd, execution_time(problem.s, hi), extras, times)
 
     def _solve_segments(self, problem, t0) -> Solution:
@@ -203,7 +204,11 @@ class Reachability(Solver):
         if code == EMPTY:
             why = ("the limits are violated at rest at the end" if k == problem.N - 1 else
                    "the controllable set is empty (no state there can reach the end at rest)")
-            return failed(self.name, problem, "infeasible", f"{why} {at}", build_time=build_time, solve_time=solve_time)
+            why = f"{why} {at}"
+            rest = problem.infeasible_at_rest() if k < problem.N - 1 else None
+            if rest is not None:   # named first: the first point that cannot be held (the backward pass meets the last)
+                why = f"{violated_at_rest(problem.s[rest])}; {why}"
+            return failed(self.name, problem, "infeasible", why, build_time=build_time, solve_time=solve_time)
         status, why = _REASONS[code]
         return failed(self.name, problem, status, f"{why} {at}", build_time=build_time, solve_time=solve_time)
 
