@@ -155,6 +155,28 @@ def find(kind: str, name: str) -> Path | None:
     return None
 
 
+_LABELS = {"paths": ("path", "paths", "path file"), "test-sets": ("test set", "sets", "test-set file")}
+
+
+def find_data_file(kind: str, given, error) -> Path:
+    """A data file of `kind` ("paths" or "test-sets"): an existing file as given, else NAME (with or
+    without .toml) on the search path; else `error` (a TotpError subclass) naming what was looked
+    for and where (a path-like name: "file not found"; a bare name: the search path and its names)."""
+    one, many, what = _LABELS[kind]
+    p = Path(str(given))
+    if is_file(p):
+        return p
+    if file_kind(p) not in ("missing", "a regular file"):
+        raise error(not_regular(p, what))
+    found = find(kind, str(given))
+    if found is not None:
+        return found
+    if p.suffix == ".toml" or len(p.parts) > 1:
+        raise error(f"{p}: file not found")
+    raise error(f"{one} {str(given)!r} not found: not a file, and not one of the {many} in "
+                f"{describe(kind)} ({', '.join(names(kind)) or 'none'})")
+
+
 def names(kind: str) -> list[str]:
     """Every name of one kind on the search path (each once, sorted)."""
     out = set()

@@ -94,16 +94,7 @@ class TestSet:
 
 def find_set_file(name) -> Path:
     """A test-set file: an existing file as given, else NAME on the search path (test-sets/NAME.toml)."""
-    p = Path(str(name))
-    if locations.is_file(p):
-        return p
-    found = locations.find("test-sets", str(name))
-    if found is not None:
-        return found
-    if p.suffix == ".toml" or len(p.parts) > 1:
-        raise SetFileError(f"{p}: file not found")
-    raise SetFileError(f"test set {str(name)!r} not found: not a file, and not one of the sets in "
-                       f"{locations.describe('test-sets')} ({', '.join(set_names()) or 'none'})")
+    return locations.find_data_file("test-sets", name, SetFileError)
 
 
 def set_names() -> list[str]:

@@ -99,18 +99,7 @@ def _check_joint_limits(path: JointPath, robot, where: str):
 def find_path_file(path_file) -> FsPath:
     """A path file: an existing file as given, else a path name (with or without .toml) on the
     search path (locations.py: TOTP_BENCH_HOME, then the package's data/paths)."""
-    p = FsPath(path_file)
-    if locations.is_file(p):
-        return p
-    if locations.file_kind(p) not in ("missing", "a regular file"):
-        raise PathError(locations.not_regular(p, "path file"))
-    found = locations.find("paths", str(path_file))
-    if found is not None:
-        return found
-    if p.suffix == ".toml" or len(p.parts) > 1:
-        raise PathError(f"{p}: file not found")
-    raise PathError(f"path {str(path_file)!r} not found: not a file, and not one of the paths in "
-                    f"{locations.describe('paths')} ({', '.join(locations.names('paths')) or 'none'})")
+    return locations.find_data_file("paths", path_file, PathError)
 
 
 def load_path(path_file, robot):
