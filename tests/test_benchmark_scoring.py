@@ -124,3 +124,22 @@ def test_a_run_over_the_time_limit_did_not_succeed():
            "violation_pct": 0.0, "executable_check": True, "certified": False, "reason": "", "path_error_mm": np.nan}
     t = scoring.score(pd.DataFrame([row]), refs, time_limit=60.0)
     assert not t["success"].iloc[0] and not t["correct"].iloc[0] and t["score_time"].iloc[0] == 60.0
+
+
+def test_a_failure_never_scores_a_smaller_gap_than_a_success():
+    refs = pd.DataFrame({"reference_T": [1.0], "proven": [True]}, index=pd.Index(["p"], name="instance"))
+    base = {"instance": "p", "settings": "default", "key": "k", "expect": "solvable", "infeasible_at": None,
+            "time": 0.1, "grid_violation_pct": 0.0, "violation_pct": 0.0, "executable_check": False,
+            "certified": False, "reason": "", "path_error_mm": np.nan}
+    rows = [{**base, "solver": "coarse", "status": "feasible", "T": 2.5},        # gap 1.5 (a coarse grid)
+            {**base, "solver": "broken", "status": "failed", "T": np.nan}]
+    t = scoring.score(pd.DataFrame(rows), refs, time_limit=60.0).set_index("solver")
+    assert t.loc["coarse", "gap"] == pytest.approx(1.5) and t.loc["broken", "gap"] == pytest.approx(1.5)
+    s = scoring.summary(t.reset_index()).set_index("solver")
+    assert s.loc["broken", "gap_shgeom"] >= s.loc["coarse", "gap_shgeom"]
+    assert np.isnan(scoring.summary(_infeasible_scored())["executable_pct"].iloc[0])   # no solvable instance
+
+
+def _infeasible_scored():
+    refs = pd.DataFrame({"reference_T": [np.nan], "proven": [False]}, index=pd.Index(["stop"], name="instance"))
+    return scoring.score(_infeasible_table("infeasible", "at s = 0.4"), refs, time_limit=60.0)

@@ -273,9 +273,11 @@ def benchmark_sets_block() -> str:
     parts = []
     for name, (frame, meta) in runs.items():
         g = frame[frame["settings"] == "default"]
-        tab = pd.DataFrame({"solver": g["solver"], "success [%]": g["success_pct"].round(0),
-                            "correct [%]": g["correct_pct"].round(0), "executable [%]": g["executable_pct"].round(0),
-                            "time (x best)": g["time_slowdown"].round(1), "time shm [s]": g["time_shgeom_s"],
+        pct = lambda col: g[col].map(lambda v: "" if pd.isna(v) else f"{v:.0f}")  # noqa: E731
+        tab = pd.DataFrame({"solver": g["solver"], "success [%]": pct("success_pct"), "correct [%]": pct("correct_pct"),
+                            "executable [%]": pct("executable_pct"),
+                            "time (x best)": g["time_slowdown"].map(lambda v: f"{v:.1f}"),
+                            "time shm [s]": g["time_shgeom_s"].map(lambda v: f"{v:.3g}"),
                             "gap shm": g["gap_shgeom"].map(lambda v: f"{v:.2e}")})
         parts.append(f"**{name}** ({int(g['instances'].iloc[0])} instances; {_wall(meta)}; "
                      f"[report](../results/benchmark/{name}/report.md))\n\n" + _md(tab))

@@ -353,7 +353,7 @@ def benchmark(test_set, solvers=None, settings="default", *, out=None, jobs=1, t
     ./totp-bench-results/benchmark/SET) is resumed: the runs already there are not run again.
     `in_process` (default: when jobs is 1 and no timeout is given) runs here, the time limit then
     applied when scoring; else in `jobs` worker processes that stop a run at the time limit."""
-    from .experiments.benchmark import BenchmarkPlan, choose_settings, choose_solvers, validate_plan
+    from .experiments.benchmark import BenchmarkPlan, check_overrides, choose_settings, choose_solvers, validate_plan
     from .experiments.executors import make_executor
     from .experiments.sweep import run_sweep
     from .experiments.testset import load_set
@@ -365,6 +365,8 @@ def benchmark(test_set, solvers=None, settings="default", *, out=None, jobs=1, t
     bad = [n for n in (overrides or {}) if n not in names]
     if bad:
         raise TotpError(f"benchmark: overrides for {bad[0]!r}, which is not among the solvers ({', '.join(names)})")
+    for kv in (overrides or {}).values():
+        check_overrides(kv)
     check_run_options(certify, True, rate, 10)
     plan = BenchmarkPlan(ts, names, chosen, tuple((n, tuple(sorted((overrides or {}).get(n, {}).items())))
                                                    for n in names), certify=certify, rate=float(rate))

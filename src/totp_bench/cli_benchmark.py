@@ -30,18 +30,14 @@ def list_lines() -> tuple[list, int]:
 
 
 def _plan(args, ts):
-    from .experiments.benchmark import BenchmarkPlan, choose_settings, choose_solvers
+    from .experiments.benchmark import BenchmarkPlan, check_overrides, choose_settings, choose_solvers
     from .experiments.compare import split_settings
     solvers = choose_solvers(args.solvers, ts)
-    if not solvers:
-        raise TotpError(f"--solvers {args.solvers!r}: none of the set's solvers ({', '.join(ts.solvers or ())}) is left")
-    per_solver, unused = split_settings(solvers, cli_checks.set_keys(args.set))
+    sets = cli_checks.set_keys(args.set)
+    check_overrides(sets)
+    per_solver, unused = split_settings(solvers, sets)
     if unused:
         raise TotpError(f"--set {unused[0]}=...: no listed solver has this setting ({', '.join(solvers)})")
-    for bad in ("seed", "levels"):
-        if bad in cli_checks.set_keys(args.set):
-            raise TotpError(f"--set {bad}=...: a benchmark instance fixes {'M' if bad == 'levels' else 'the seed'}; "
-                            "drop it (or write another set)")
     if args.certify is not None and not args.certify > 0:
         raise TotpError(f"--certify {args.certify}: the tolerance must be a positive percentage")
     cli_checks.check_rate(args.rate)

@@ -37,13 +37,24 @@ def choose_solvers(text: str | None, test_set: TestSet) -> tuple:
         return tuple(meant)
     if text.strip() in ("non-learners", "learners"):
         want = text.strip() == "learners"
-        return tuple(n for n in meant if is_learner(n) == want)
+        chosen = tuple(n for n in meant if is_learner(n) == want)
+        if not chosen:
+            raise TotpError(f"--solvers {text.strip()}: none of the set's solvers ({', '.join(meant)}) is one")
+        return chosen
     names = [t.strip() for t in text.split(",") if t.strip()]
     if not names:
         raise TotpError(f"--solvers {text!r}: name at least one solver, or one of {', '.join(SOLVER_ALIASES)}")
     for n in names:
         solver_class(n)   # an unknown name: one line listing the registered ones
     return tuple(dict.fromkeys(names))
+
+
+def check_overrides(overrides: dict):
+    """--set keys a benchmark refuses: an instance fixes M (levels) and the seed."""
+    for bad in ("seed", "levels"):
+        if bad in overrides:
+            raise TotpError(f"--set {bad}=...: a benchmark instance fixes {'M' if bad == 'levels' else 'the seed'}; "
+                            "drop it (or write another set)")
 
 
 def choose_settings(text: str | None) -> tuple:

@@ -13,8 +13,9 @@ Per run (instance x settings x solver):
 - time: the computation time; a run that did not succeed counts as the time limit (qpbenchmark). A
   run over the time limit did not succeed (a worker process stops it there; --in-process, it is
   scored so).
-- gap: T / reference - 1 (at least 0); a run that did not succeed counts as FAIL_GAP. Instances
-  expected to be infeasible have no gap.
+- gap: T / reference - 1 (at least 0); a run that did not succeed counts as FAIL_GAP or, where a
+  successful run of the instance (same settings) is further off, as that worst gap: a failure
+  never scores better than a success. Instances expected to be infeasible have no gap.
 Per (settings, solver): success, correct and executable rates [%], and the shifted geometric
 means (shgeom) of time, reported as the slowdown against the best solver of that settings (1.0
 is the best, as qpbenchmark), and of the gap (an absolute figure). qpbenchmark shifts by 10 s;
@@ -152,7 +153,10 @@ def score(table: pd.DataFrame, refs: pd.DataFrame, time_limit: float, certify: b
     t["correct"] = np.where(infeasible, t["success"] & right_s, t["success"] & (gap.abs() <= rtol))
     t["executable"] = t["success"] & ~infeasible & (t["certified"] if certify else t["executable_check"])
     t["score_time"] = np.where(t["success"] & np.isfinite(t["time"]), t["time"], time_limit)
-    t["gap"] = np.where(infeasible, np.nan, np.where(t["success"], np.maximum(gap, 0.0), FAIL_GAP))
+    ok_gap = np.where(t["success"] & ~infeasible, np.maximum(gap, 0.0), np.nan)
+    worst = pd.Series(ok_gap, index=t.index).groupby([t["instance"], t["settings"]]).transform("max")
+    fail_gap = np.fmax(worst.to_numpy(dtype=float), FAIL_GAP)       # NaN (no success) -> FAIL_GAP
+    t["gap"] = np.where(infeasible, np.nan, np.where(t["success"], ok_gap, fail_gap))
     return t
 
 
@@ -166,7 +170,7 @@ def summary(scored: pd.DataFrame, time_shift: float = TIME_SHIFT, gap_shift: flo
         errors = g.loc[g["success"] & np.isfinite(g["path_error_mm"]), "path_error_mm"]
         out.append({"settings": st, "solver": solver, "instances": len(g),
                     "success_pct": 100.0 * g["success"].mean(), "correct_pct": 100.0 * g["correct"].mean(),
-                    "executable_pct": 100.0 * g["executable"].sum() / max(len(solvable), 1),
+                    "executable_pct": 100.0 * g["executable"].sum() / len(solvable) if len(solvable) else np.nan,
                     "time_shgeom_s": shifted_geometric_mean(g["score_time"], time_shift),
                     "gap_shgeom": shifted_geometric_mean(solvable["gap"], gap_shift) if len(solvable) else np.nan,
                     "path_error_shgeom_mm": shifted_geometric_mean(errors, 0.01) if len(errors) else np.nan,

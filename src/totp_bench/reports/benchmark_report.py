@@ -51,7 +51,7 @@ def header(test_set, meta, plan) -> str:
     rows = [["Number of instances", len(test_set)], ["Solvers", len(plan.solvers)],
             ["Settings", ", ".join(plan.settings)], ["Time limit", f"{meta.get('time_limit', test_set.time_limit):g} s"],
             ["totp-bench version", _versions(meta).get("totp-bench", "")], ["Commit", prov.get("commit", "")],
-            ["Date (UTC)", meta.get("end_utc") or prov.get("date_utc", "")], ["CPU", "[" + prov.get("cpu", "") + "](#cpu-info)"]]
+            ["Date (UTC)", meta.get("end_utc") or prov.get("date_utc", "")], ["CPU", "[" + (prov.get("cpu") or "") + "](#cpu-info)"]]
     return markdown_table(["", ""], rows)
 
 
@@ -97,8 +97,8 @@ def by_settings(summary: pd.DataFrame, settings: str, executed: bool) -> str:
 
 def by_metric(summary: pd.DataFrame, column: str, render) -> str:
     settings = list(dict.fromkeys(summary["settings"]))
-    table = summary.pivot_table(index="solver", columns="settings", values=column, aggfunc="first", sort=False)
-    rows = [[solver] + [render(table.at[solver, st]) if st in table.columns else "" for st in settings]
+    cells = {(r.solver, r.settings): getattr(r, column) for r in summary.itertuples()}
+    rows = [[solver] + [render(cells[(solver, st)]) if (solver, st) in cells else "" for st in settings]
             for solver in dict.fromkeys(summary["solver"])]
     return markdown_table(["solver", *settings], rows)
 
@@ -110,7 +110,10 @@ def _cell(r) -> str:
         s = "" if np.isnan(r.s_reported) else f" s={r.s_reported:.4f}"
         return f"{r.status}{s}" + (" ✓" if r.correct else "")
     if not r.success:
-        return r.status if r.status != "optimal" and r.status != "feasible" else f"{r.status} (check fails)"
+        if r.status not in scoring.TRAJECTORY:
+            return r.status
+        over = np.isfinite(r.time) and r.time > r.score_time   # scored at the time limit: it ran longer
+        return f"{r.status} ({'over the time limit' if over else 'check fails'})"
     mark = " ✓" if r.correct else ""
     return f"{r.T:.6g}{mark}"
 

@@ -14,15 +14,19 @@ class EarlyTorqueFigures:
     def __init__(self, jobs, outdir, figure_format="png", torque_solvers=None):
         self.outdir = outdir / "figures"
         self.figure_format = check_format(figure_format)
-        self.keys = {}
+        self.pending = {}   # solver -> the keys of its runs not yet finished in this sweep
         for job in jobs:
-            self.keys.setdefault(job.solver, set()).add(job.key())
-        self.wanted = list(self.keys) if torque_solvers is None else [s for s in torque_solvers if s in self.keys]
+            self.pending.setdefault(job.solver, set()).add(job.key())
+        self.wanted = list(self.pending) if torque_solvers is None else [s for s in torque_solvers if s in self.pending]
         self.paths = {}     # solver -> the figure paths drawn early
 
     def __call__(self, store, job):
+        """After a run of this sweep: draw its solver's figure once every run of the solver has
+        finished in this sweep (a resumed sweep's solver with rows from before never is: the end
+        draws it from all its rows)."""
         solver = job.solver
-        if solver not in self.wanted or solver in self.paths or not self.keys[solver] <= store.done:
+        self.pending.get(solver, set()).discard(job.key())
+        if solver not in self.wanted or solver in self.paths or self.pending.get(solver):
             return
         try:
             self.outdir.mkdir(parents=True, exist_ok=True)

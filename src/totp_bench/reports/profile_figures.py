@@ -3,6 +3,8 @@
 ratio tau on a log axis, the legend outside the data. Drawn for print: black on white, lines at
 least 1.4 pt, a marker on every solver where styles would repeat."""
 
+import os
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -59,7 +61,7 @@ def _palette_png(path):
     """The PNG at `path` as a palette PNG of PALETTE colours (Pillow's median cut: deterministic),
     replaced whole: a committed benchmark run keeps its figures small."""
     from PIL import Image
-    tmp = path.with_name(f".{path.name}.palette.png")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.palette.png")
     try:
         with Image.open(path) as im:
             im.convert("RGB").quantize(colors=PALETTE, method=Image.Quantize.MEDIANCUT).save(tmp, optimize=True)

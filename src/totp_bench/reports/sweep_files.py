@@ -16,8 +16,8 @@ def write_sweep_files(store, render, figure_format="png", torque_solvers=None, e
     figure_format = check_format(figure_format)   # a bad format: its own error, before report.md
     write_text(store.outdir / "report.md", render(store.frame))
     if early is not None:
-        torque_solvers = [s for s in (torque_solvers or list(dict.fromkeys(store.frame.solver)))
-                          if s not in set(early.paths)]
+        chosen = list(dict.fromkeys(store.frame.solver)) if torque_solvers is None else torque_solvers
+        torque_solvers = [s for s in chosen if s not in set(early.paths)]
     try:
         return [*(early.drawn() if early is not None else []),
                 *all_figures(store, torque_problem=job_problem, figure_format=figure_format,
