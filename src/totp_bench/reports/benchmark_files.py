@@ -25,7 +25,7 @@ def write_benchmark_files(plan, store, time_limit, figure_format="png"):
         figures = profile_figures(scored, out, list(plan.settings), f"test set {plan.test_set.name}", figure_format)
     except Exception as exc:  # noqa: BLE001 - the rows and scores are written; say so, no traceback
         raise TotpError(f"{out}: results.csv, runs.csv and summary.csv written, but the profiles failed "
-                        f"({type(exc).__name__}: {exc}); the same command (nothing left to run) retries them") from exc
+                        f"({type(exc).__name__}: {exc}); the same command with --keep-failed (nothing is solved again) retries them") from exc
     meta = {**store.read_meta(), "time_limit": time_limit}
     write_text(out / "report.md", benchmark_report(plan.test_set, plan, scored, refs, summary, meta, figures))
     return [out / "report.md", out / "runs.csv", out / "summary.csv", *figures], scored, refs, summary
