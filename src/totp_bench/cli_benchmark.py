@@ -3,6 +3,7 @@ sweep machinery (resumable, --jobs, --scheduler) and scored as qpbenchmark score
 (experiments/scoring.py): results.csv, runs.csv (every scored run), summary.csv, report.md and the
 performance profiles, in --out (default ./totp-bench-results/benchmark/SET)."""
 
+import math
 import sys
 from pathlib import Path
 
@@ -38,7 +39,7 @@ def _plan(args, ts):
     per_solver, unused = split_settings(solvers, sets)
     if unused:
         raise TotpError(f"--set {unused[0]}=...: no listed solver has this setting ({', '.join(solvers)})")
-    if args.certify is not None and not args.certify > 0:
+    if args.certify is not None and not (math.isfinite(args.certify) and args.certify > 0):
         raise TotpError(f"--certify {args.certify}: the tolerance must be a positive percentage")
     cli_checks.check_rate(args.rate)
     execute = ()
@@ -76,6 +77,8 @@ def cmd_benchmark(args):
         raise TotpError("name a test set (totp-bench benchmark --list shows them)")
     cli_checks.check_sweep_args(args)
     cli_checks.check_sweep_options(args)
+    if args.in_process and (args.jobs > 1 or args.scheduler):
+        raise TotpError("--in-process runs one run at a time here: drop --jobs or --scheduler")
     ts = load_set(args.set_name)
     plan = _plan(args, ts)
     cli_checks.check_settings_files(plan.solvers)
@@ -83,8 +86,6 @@ def cmd_benchmark(args):
     validate_plan(plan)
     out = Path(args.out) if args.out else default_results() / "benchmark" / ts.name
     jobs = plan.jobs()
-    if args.in_process and (args.jobs > 1 or args.scheduler):
-        raise TotpError("--in-process runs one run at a time here: drop --jobs or --scheduler")
     executor = make_executor(1, None, None) if args.in_process else make_executor(
         args.jobs, args.scheduler, time_limit, worker_wait=args.worker_wait)
     store = run_sweep(jobs, out, executor, time_limit, args.rerun, args.quiet,
