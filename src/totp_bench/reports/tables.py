@@ -116,7 +116,10 @@ def aggregate(df: pd.DataFrame, T_best: float, G_dp: float) -> pd.DataFrame:
 
 def has_execution(df: pd.DataFrame) -> bool:
     """Whether any run of the results was executed in closed loop (compare --execute)."""
-    return "exec_plants" in df and bool((df["exec_plants"].fillna("").astype(str).str.strip() != "").any())
+    if "exec_plants" not in df:
+        return False
+    plants = df["exec_plants"].astype(object).fillna("")     # an all-blank column reads back as float NaN
+    return bool((plants.astype(str).str.strip() != "").any())
 
 
 def execution_cells(g: pd.DataFrame) -> dict:
