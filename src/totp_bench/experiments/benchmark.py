@@ -10,6 +10,8 @@ jobs (jobs.Job), plus the reference runs that give every instance its reference 
 - A grid solver gets the instance's M (`levels`); the other solvers ignore it (one run per N, not
   one per M)."""
 
+import dataclasses
+import functools
 import importlib.resources
 import tomllib
 from dataclasses import dataclass
@@ -23,8 +25,10 @@ REFERENCE_SOLVER = "reachability"
 SOLVER_ALIASES = ("all", "non-learners", "learners")
 
 
+@functools.cache
 def settings_profiles() -> dict:
-    """{settings name: {solver: {key: value}}} (benchmark_settings.toml, package data)."""
+    """{settings name: {solver: {key: value}}} (benchmark_settings.toml, package data; read once:
+    every job of a plan looks its settings up here). Callers copy what they change."""
     text = (importlib.resources.files(__package__) / "benchmark_settings.toml").read_text(encoding="utf-8")
     return tomllib.loads(text)
 
@@ -100,10 +104,9 @@ class BenchmarkPlan:
                 for st in self.settings for inst in self.test_set.instances for name in self.solvers]
 
     def reference_job(self, inst) -> Job:
-        """The reference run of an instance: reachability at default settings, one solve, no execution."""
-        return Job(REFERENCE_SOLVER, robot=inst.robot, path=inst.path, torque=inst.torque, friction=inst.friction,
-                   discretisation=inst.discretisation, points=inst.points, tag=f"{self.test_set.name}/{inst.name}",
-                   scheme=inst.scheme, rate=self.rate, headroom=tuple(inst.headroom))
+        """The reference run of an instance: reachability at default settings (no --set), one solve
+        (no certification), no execution."""
+        return dataclasses.replace(self.job(inst, REFERENCE_SOLVER, "default"), overrides=(), certify=None, execute=())
 
     def jobs(self) -> list:
         """Every job of the benchmark, each once: the scored runs, then the reference runs not among them."""
@@ -134,7 +137,7 @@ def validate_plan(plan: BenchmarkPlan):
 def score_results(plan: BenchmarkPlan, frame, time_limit: float):
     """(scored runs, references, summary) of a benchmark's results.csv frame (scoring.py)."""
     from . import scoring
-    runs = plan.runs()
-    refs = scoring.references(runs, frame, {i.name: plan.reference_job(i) for i in plan.test_set.instances})
-    scored = scoring.score(scoring.run_table(runs, frame), refs, time_limit, certify=plan.certify is not None)
+    table = scoring.run_table(plan.runs(), frame)
+    refs = scoring.references(table, frame, {i.name: plan.reference_job(i) for i in plan.test_set.instances})
+    scored = scoring.score(table, refs, time_limit, certify=plan.certify is not None)
     return scored, refs, scoring.summary(scored)

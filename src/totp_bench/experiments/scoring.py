@@ -34,7 +34,8 @@ CORRECT_RTOL = 1e-4      # correct: |T / reference - 1| at most this
 S_TOL = 0.01             # correct infeasible verdict: |s reported - s expected| at most this
 TIME_SHIFT = 1e-3        # s, the shift of the time's shifted geometric mean
 GAP_SHIFT = 1e-6         # the shift of the gap's (a gap below it counts as none)
-FAIL_GAP = 1.0           # the gap of a run that did not succeed (T twice the reference)
+FAIL_GAP = 1.0           # the gap of a run that did not succeed (T twice the reference), at least
+PATH_ERROR_SHIFT = 0.01  # mm, the shift of the path error's
 TRAJECTORY = ("optimal", "feasible", "uncertified")
 _S_AT = re.compile(r"\bs = ([-+]?\d*\.?\d+(?:[eE][-+]?\d+)?)")
 
@@ -77,10 +78,14 @@ def reported_s(reason: str) -> float:
 
 def _num(v) -> float:
     try:
-        x = float(v)
+        return float(v)
     except (TypeError, ValueError):
         return float("nan")
-    return x
+
+
+def _by_key(frame: pd.DataFrame) -> dict:
+    """results.csv's rows as {key: row dict}."""
+    return dict(zip(frame["key"].astype(str), frame.to_dict("records"))) if len(frame) else {}
 
 
 def _true(v) -> bool:
@@ -90,7 +95,7 @@ def _true(v) -> bool:
 def run_table(runs, frame: pd.DataFrame) -> pd.DataFrame:
     """One row per benchmark run (benchmark.Run) with its result row's figures; a run without a
     result (not run yet, or interrupted) has status 'missing'."""
-    rows = {str(k): r for k, r in zip(frame["key"].astype(str), frame.to_dict("records"))} if len(frame) else {}
+    rows = _by_key(frame)
     out = []
     for run in runs:
         res = rows.get(run.job.key(), {})
@@ -107,27 +112,27 @@ def run_table(runs, frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def references(runs, frame: pd.DataFrame, reference_jobs: dict) -> pd.DataFrame:
-    """The reference T of each instance: the reference run's T where its status is optimal (proven),
-    else the least T of any successful run of the instance (not proven); none for an instance
-    expected to be infeasible. `reference_jobs`: instance name -> its reference Job."""
-    rows = {str(k): r for k, r in zip(frame["key"].astype(str), frame.to_dict("records"))} if len(frame) else {}
-    table = run_table(runs, frame)
-    table = table[_trajectory_ok(table)]
-    best = table.groupby("instance")["T"].min() if len(table) else pd.Series(dtype=float)
+def references(table: pd.DataFrame, frame: pd.DataFrame, reference_jobs: dict) -> pd.DataFrame:
+    """The reference T of each instance of `table` (run_table's): the reference run's T where its
+    status is optimal (proven), else the least T of any successful run of the instance (not
+    proven); none for an instance expected to be infeasible. `reference_jobs`: instance name -> its
+    reference Job, whose row is looked up in `frame` (results.csv)."""
+    rows = _by_key(frame)
+    ok = table[_trajectory_ok(table)]
+    best = ok.groupby("instance")["T"].min() if len(ok) else pd.Series(dtype=float)
     out = []
-    for inst in dict.fromkeys(r.instance for r in runs):
-        ref = rows.get(reference_jobs[inst.name].key(), {})
+    for name, expect in dict.fromkeys(zip(table["instance"], table["expect"])):
+        ref = rows.get(reference_jobs[name].key(), {})
         status = str(ref.get("status", "missing")) if ref else "missing"
-        if inst.expect == "infeasible":
-            out.append({"instance": inst.name, "reference_T": np.nan, "proven": status == "infeasible",
+        if expect == "infeasible":
+            out.append({"instance": name, "reference_T": np.nan, "proven": status == "infeasible",
                         "reference_status": status, "source": "expected infeasible"})
         elif status == "optimal" and np.isfinite(_num(ref.get("execution_time"))):
-            out.append({"instance": inst.name, "reference_T": _num(ref.get("execution_time")), "proven": True,
+            out.append({"instance": name, "reference_T": _num(ref.get("execution_time")), "proven": True,
                         "reference_status": status, "source": "reachability, optimal (certificate)"})
         else:
-            t = float(best.get(inst.name, np.nan))
-            out.append({"instance": inst.name, "reference_T": t, "proven": False, "reference_status": status,
+            t = float(best.get(name, np.nan))
+            out.append({"instance": name, "reference_T": t, "proven": False, "reference_status": status,
                         "source": "best feasible T (not proven)" if np.isfinite(t) else "none (no solver succeeded)"})
     return pd.DataFrame(out).set_index("instance")
 
@@ -173,7 +178,7 @@ def summary(scored: pd.DataFrame, time_shift: float = TIME_SHIFT, gap_shift: flo
                     "executable_pct": 100.0 * g["executable"].sum() / len(solvable) if len(solvable) else np.nan,
                     "time_shgeom_s": shifted_geometric_mean(g["score_time"], time_shift),
                     "gap_shgeom": shifted_geometric_mean(solvable["gap"], gap_shift) if len(solvable) else np.nan,
-                    "path_error_shgeom_mm": shifted_geometric_mean(errors, 0.01) if len(errors) else np.nan,
+                    "path_error_shgeom_mm": shifted_geometric_mean(errors, PATH_ERROR_SHIFT) if len(errors) else np.nan,
                     "missing": int((g["status"] == "missing").sum())})
     s = pd.DataFrame(out)
     if len(s):

@@ -32,6 +32,7 @@ order of the fields above), so one table can state a family; every expanded name
 Every problem of a file is one SetFileError naming the file, the instance (its table index and
 name) and the field: `arms.toml: instances[3] "ur5-x": torque = "fast": must be one of ...`."""
 
+import dataclasses
 import itertools
 import re
 from dataclasses import dataclass
@@ -48,8 +49,6 @@ EXPECTS = ("solvable", "infeasible")
 DISCRETISATIONS = ("selective", "uniform")
 DEFAULT_TIME_LIMIT = 60.0     # s per run, as qpbenchmark's per-set time limit (10 s by default, 1000 s on Maros-Meszaros)
 SET_KEYS = ("name", "description", "solvers", "time_limit")
-INSTANCE_FIELDS = ("robot", "path", "torque", "friction", "points", "discretisation", "scheme", "levels", "headroom")
-INSTANCE_KEYS = ("name", *INSTANCE_FIELDS, "expect", "infeasible_at", "note")
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 
 
@@ -70,11 +69,9 @@ class Instance:
     infeasible_at: float | None = None
     note: str = ""
 
-    def describe(self) -> str:
-        m = f", M = {self.levels}" if self.levels is not None else ""
-        h = f", headroom torque {self.headroom[0]:g} speed {self.headroom[1]:g}" if any(self.headroom) else ""
-        return (f"{self.robot} / {self.path or '(default path)'}, {self.torque} torque, friction {self.friction}, "
-                f"{self.discretisation} N = {self.points}{m}, {self.scheme}{h}")
+
+
+INSTANCE_KEYS = tuple(f.name for f in dataclasses.fields(Instance))   # the fields an [[instances]] table may have
 
 
 @dataclass(frozen=True)

@@ -29,25 +29,25 @@ LIMITATIONS = (
 )
 
 
-def _pct(v) -> str:
-    return "" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{v:.0f}"
+def _formatted(spec: str):
+    """A cell renderer: the number at the format spec, blank for None or NaN."""
+    return lambda v: "" if v is None or pd.isna(v) else format(v, spec)
 
 
-def _factor(v) -> str:
-    return "" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{v:.1f}"
+_pct, _factor, _sci = _formatted(".0f"), _formatted(".1f"), _formatted(".2e")
 
 
-def _sci(v) -> str:
-    return "" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{v:.2e}"
+def _prov(meta) -> dict:
+    """sweep.json's provenance (commit, CPU, platform, versions), {} where absent."""
+    return (meta or {}).get("provenance") or {}
 
 
 def _versions(meta) -> dict:
-    prov = (meta or {}).get("provenance") or {}
-    return prov.get("versions") or {}
+    return _prov(meta).get("versions") or {}
 
 
 def header(test_set, meta, plan) -> str:
-    prov = (meta or {}).get("provenance") or {}
+    prov = _prov(meta)
     rows = [["Number of instances", len(test_set)], ["Solvers", len(plan.solvers)],
             ["Settings", ", ".join(plan.settings)], ["Time limit", f"{meta.get('time_limit', test_set.time_limit):g} s"],
             ["totp-bench version", _versions(meta).get("totp-bench", "")], ["Commit", prov.get("commit", "")],
@@ -151,14 +151,15 @@ def benchmark_report(test_set, plan, scored, refs, summary, meta, figures=()) ->
              "docs/benchmark.md; the command line of this run is in sweep.json.", "",
              "## Solvers", "", solvers_section(plan, meta), "",
              "## Settings", "", settings_section(plan, time_limit), "",
-             "## CPU info", "", f"{((meta or {}).get('provenance') or {}).get('cpu', '')}; "
-             f"{((meta or {}).get('provenance') or {}).get('platform', '')}; executor {meta.get('executor', '')}", "",
+             "## CPU info", "", f"{_prov(meta).get('cpu') or ''}; {_prov(meta).get('platform') or ''}; "
+             f"executor {meta.get('executor', '')}", "",
              "## Known limitations", ""] + [f"- {x}" for x in LIMITATIONS] + ["",
              "## Results by settings", "",
              "Solvers are compared over the whole test set by shifted geometric mean (shm): time as the "
              f"slowdown against the best solver (1.0 is the best; shift {scoring.TIME_SHIFT:g} s, a failure counts "
              f"as the time limit), gap T / reference - 1 as an absolute figure (shift {scoring.GAP_SHIFT:g}, a "
-             f"failure counts as {scoring.FAIL_GAP:g}). Rates over all instances; executable over the solvable ones.",
+             f"failure counts as {scoring.FAIL_GAP:g} or the instance's worst successful gap, whichever is larger). "
+             "Rates over all instances; executable over the solvable ones.",
              ""]
     for st in settings:
         lines += [f"### {st.capitalize()} settings", "", by_settings(summary, st, executed), ""]
@@ -172,8 +173,8 @@ def benchmark_report(test_set, plan, scored, refs, summary, meta, figures=()) ->
               by_metric(summary, "time_slowdown", _factor), "", "### Gap", "",
               "Shifted geometric mean of T / reference - 1:", "", by_metric(summary, "gap_shgeom", _sci), ""]
     if executed:
-        lines += ["### Path error", "", "Shifted geometric mean (shift 0.01 mm) of the largest path error of the "
-                  "closed-loop execution [mm], over the successful runs:", "",
+        lines += ["### Path error", "", f"Shifted geometric mean (shift {scoring.PATH_ERROR_SHIFT:g} mm) of the "
+                  "largest path error of the closed-loop execution [mm], over the successful runs:", "",
                   by_metric(summary, "path_error_shgeom_mm", fmt), ""]
     if figures:
         lines += ["### Performance profiles", "", "Dolan & More: the share of instances on which a solver is "
