@@ -249,3 +249,22 @@ def test_the_certificate_refuses_a_nonconvex_lagrangian():
     assert not convex and bound == -math.inf
     bound, convex = lagrangian_bound(y, np.zeros(2), np.zeros(3), np.full(3, 2.0), dl, 1.0, rows)
     assert convex and bound <= 2 * 0.01 / 1.0 * 2
+
+
+def test_select_rows_keeps_the_rows_of_stages_in_its_order(reference_problem):
+    """polish reads the stage rows straight from the point rows (select_rows); with no margin it
+    keeps every row, and those are constraints.stages(), the stage form's definition, bit for bit
+    and in its order, under both schemes."""
+    from totp_bench.solvers._kkt import select_rows
+    for p in (reference_problem, reference_problem.variant(reference_problem.torque, reference_problem.friction,
+                                                           "interpolation")):
+        cons = p.constraints
+        A, B, G, D = cons.point_rows("ahead")[:4]
+        far = bool(cons.far)
+        Ab, Bb, Gb, Db = cons.point_rows("behind")[:4] if far else (A, B, G, D)
+        seg, cols = select_rows(p.mvc[None, :].clip(min=0.0), np.diff(p.s), A, B, G, D, Ab, Bb, Gb, Db, far,
+                                np.full(p.N - 1, math.inf))
+        ref = cons.stages()
+        assert np.array_equal(seg, ref.seg)
+        for got, want in zip(cols, ref[1:]):
+            assert np.array_equal(got, want)

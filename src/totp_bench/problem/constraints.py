@@ -17,8 +17,10 @@ The layouts the solvers consume, each built here and only here:
   - `blocks` (row_blocks.Rows): one block of R rows per (segment, point) pair where the scheme
     imposes the limits, the speed rows as the bound sd <= sd_max (socp, scp, casadi, the
     profile clean-up of _rows.make_feasible);
-  - `stages()` (StageRows): every row of segment k as a function of (y_k, y_{k+1}), y = sd
-    (the interior point and its certificate, solvers/_kkt.py);
+  - `stages()` (StageRows): every row of segment k as a function of (y_k, y_{k+1}), y = sd: the
+    stage form's definition; the interior point and its certificate (solvers/_kkt.py) read the
+    same rows straight from the point rows (_kkt.select_rows, held equal to stages() by
+    tests/test_reachability.py) instead of building the full arrays;
   - `point_rows(side)`: the rows per point, ahead or behind (reachability's root walk, toppra);
     `far_in_stage` writes the far rows in the near end's variables (u_k, x_k) through
     x_{k+1} = x_k + 2 Delta_k u_k (toppra's stage form);
